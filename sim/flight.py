@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -97,13 +97,17 @@ def _measure(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, midx, m
         m[j] = d + noise[j]
 
 
-@numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _closed_loop(t0, dt, spf, pf, terms, tabi, tabf, act, eng, sen, env, A, B, C, D, xc, utrim,
+# nogil: a recorder thread sends the rows already flown while the next segment flies
+@numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
+def _closed_loop(t0, dt, spf, k0, k1, pf, terms, tabi, tabf, act, eng, sen, env, A, B, C, D, xc, utrim,
                  eidx, midx, mtrim, mwrap, R, NZ, X, Y, U, E, M, work, w, e, m, xcn, xd_s, y_s):
-    """RK4 with a discrete linear controller every ``spf`` steps, all compiled.
+    """RK4 with a discrete linear controller every ``spf`` steps, all compiled: steps k0 .. k1-1.
 
     Row k of X holds the state at step k; Y, U, E, M the outputs, inputs, controller
-    outputs and measurements in force over step k. Returns ``(rows, status)``.
+    outputs and measurements in force over step k. ``k0`` is a control frame
+    (a multiple of ``spf``); the controller state ``xc`` carries over between
+    segments, and the last segment (``k1 == n``) writes row n as well. Returns
+    ``(rows, status)``: ``rows == k1`` (``n + 1`` after the last) unless the flight stopped.
     """
     n = U.shape[0] - 1
     nr = R.shape[1]
@@ -113,10 +117,13 @@ def _closed_loop(t0, dt, spf, pf, terms, tabi, tabf, act, eng, sen, env, A, B, C
     nw = nr + nm
     nx = X.shape[1]
     cw = work[6]
-    u = U[0]
-    for i in range(utrim.shape[0]):
-        u[i] = utrim[i]
-    for k in range(n):
+    if k0 == 0:
+        u = U[0]
+        for i in range(utrim.shape[0]):
+            u[i] = utrim[i]
+    else:  # the input held over the step before this segment (what the frame's measurement sees)
+        u = U[k0 - 1]
+    for k in range(k0, k1):
         t = t0 + k * dt
         if k % spf == 0:
             f = k // spf
@@ -180,6 +187,8 @@ def _closed_loop(t0, dt, spf, pf, terms, tabi, tabf, act, eng, sen, env, A, B, C
         st = _check(X[k], Y[k], env)
         if st != 0:
             return k + 1, st
+    if k1 < n:
+        return k1, 0
     _final_row(t0 + n * dt, n, pf, terms, tabi, tabf, act, eng, sen, X, Y, U, E, M, work)
     return n + 1, _check(X[n], Y[n], env)
 
@@ -196,7 +205,7 @@ def _final_row(t, n, pf, terms, tabi, tabf, act, eng, sen, X, Y, U, E, M, work):
     dyn.evaluate(t, X[n], U[n], pf, terms, tabi, tabf, act, eng, sen, work[0], Y[n], work[6], True)
 
 
-@numba.njit(cache=True, error_model="numpy", _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
 def _segment(t0, dt, k0, nsteps, u, pf, terms, tabi, tabf, act, eng, sen, env, X, Y, U, work,
              midx, mtrim, mwrap, noise, m, xd_s, y_s):
     """Steps k0 .. k0+nsteps-1 with inputs u held, then the measurements at the state reached.
@@ -628,6 +637,8 @@ def fly(
     sensor_errors: bool = True,
     seed: int | np.random.Generator | None = 0,
     t0: float = 0.0,
+    on_chunk: Callable[[Flight, int, int], None] | None = None,
+    chunk_s: float = 1.0,
 ) -> Flight:
     """Fly an autopilot on the nonlinear aircraft (and on its linear model).
 
@@ -667,6 +678,16 @@ def fly(
         flight, so both paths and the linear prediction see the same numbers).
     t0 : float
         Start time, s.
+    on_chunk : callable, optional
+        ``on_chunk(flight, k0, k1)`` after every ``chunk_s`` of simulated time and at
+        the end: ``flight`` is the flight so far (a :class:`Flight` over rows ``0 .. k1-1``,
+        views of the arrays being filled, the linear prediction cut to the same rows)
+        and rows ``k0 .. k1-1`` are new. A recorder streams them (to a viewer, or to a
+        file from a thread of its own, :mod:`flightsim.streaming`: the compiled segments
+        run without the GIL). The last call has the flight :func:`fly` returns. An
+        exception from it stops the flight and propagates.
+    chunk_s : float
+        Simulated time between ``on_chunk`` calls, s (whole control periods, at least one).
 
     Returns
     -------
@@ -767,28 +788,14 @@ def fly(
     xd_s = np.empty(nx)
     y_s = np.empty(ny)
     m = np.empty(nm)
-    autopilot.reset(op)
-    if path == "compiled":
-        xc = np.zeros(law.nstates)
-        rows, status = _closed_loop(t0, dt, spf, *params.arrays, env, law.A, law.B, law.C, law.D, xc,
-                                    u0, eidx, midx, mtrim, mwrap, R, NZ, X, Y, U, E, M, work,
-                                    np.empty(nr + nm), np.empty(ne), m, np.empty(law.nstates),
-                                    xd_s, y_s)
-    else:
-        rows, status = _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim,
-                                    mwrap, R, NZ, X, Y, U, E, M, work, m, xd_s, y_s)
-    t = t0 + dt * np.arange(rows)
-    reason = _stop_reason(params, status, float(t[-1]), Y[rows - 1], env, E[rows - 1],
-                          autopilot.effectors)
+    if on_chunk is not None and not (isinstance(chunk_s, int | float) and math.isfinite(chunk_s)
+                                     and chunk_s > 0):
+        raise FlightError(f"chunk_s: expected a positive time in s, got {chunk_s!r}")
+    # steps between on_chunk calls: whole control frames (the compiled loop resumes at a frame)
+    seg = n if on_chunk is None else spf * max(1, int(round(chunk_s / (spf * dt))))
     meta = {"aircraft": params.aircraft.name, "dt": dt, "integrator": "rk4", "duration": duration,
             "planet": params.env.planet}
-    log = FlightLog(t=t, X=X[:rows], Y=Y[:rows], U=U[:rows], params=params, status=STATUS[status],
-                    meta=dict(meta))
-    if lin is not None and rows < n + 1:
-        lin = LinearPrediction(t=lin.t[:rows], outputs=lin.outputs, states=lin.states,
-                               inputs=lin.inputs, Y=lin.Y[:rows], X=lin.X[:rows], U=lin.U[:rows],
-                               method=lin.method)
-    meta.update({
+    meta_fly = {
         "path": path, "rate_hz": autopilot.rate_hz, "steps_per_frame": spf,
         "discretization": getattr(law, "method", None) if law is not None else
         getattr(autopilot, "method", "python"),
@@ -796,12 +803,55 @@ def fly(
         "noise_std": dict(zip(autopilot.measurements, std.tolist(), strict=True)),
         "bias": dict(zip(autopilot.measurements, off.tolist(), strict=True)),
         "commands": {k: p.to_dict() for k, p in commands.items()},
-    })
-    return Flight(log=log, commands=autopilot.commands, measurements=autopilot.measurements,
-                  effectors=autopilot.effectors, command_values=_held(R, spf, rows),
-                  measured=M[:rows], controller_output=E[:rows], trim=trim_vals,
-                  signals={k: v for k, v in sig.items() if k != v}, linear=lin, reason=reason,
-                  meta=meta)
+    }
+
+    def record(rows: int, status: int) -> Flight:
+        """The flight over rows 0 .. rows-1 (views), with the status it stopped with."""
+        t = t0 + dt * np.arange(rows)
+        reason = _stop_reason(params, status, float(t[-1]), Y[rows - 1], env, E[rows - 1],
+                              autopilot.effectors)
+        log = FlightLog(t=t, X=X[:rows], Y=Y[:rows], U=U[:rows], params=params, status=STATUS[status],
+                        meta=dict(meta))
+        li = lin
+        if lin is not None and rows < n + 1:
+            li = LinearPrediction(t=lin.t[:rows], outputs=lin.outputs, states=lin.states,
+                                  inputs=lin.inputs, Y=lin.Y[:rows], X=lin.X[:rows], U=lin.U[:rows],
+                                  method=lin.method)
+        return Flight(log=log, commands=autopilot.commands, measurements=autopilot.measurements,
+                      effectors=autopilot.effectors, command_values=_held(R, spf, rows),
+                      measured=M[:rows], controller_output=E[:rows], trim=trim_vals,
+                      signals={k: v for k, v in sig.items() if k != v}, linear=li, reason=reason,
+                      meta={**meta, **meta_fly})
+
+    done = [0]
+
+    def segment_done(rows: int, final: bool) -> None:
+        if on_chunk is not None and not final and rows > done[0]:
+            on_chunk(record(rows, 0), done[0], rows)
+            done[0] = rows
+
+    autopilot.reset(op)
+    if path == "compiled":
+        xc = np.zeros(law.nstates)
+        scratch = (np.empty(nr + nm), np.empty(ne), m, np.empty(law.nstates), xd_s, y_s)
+        k = 0
+        while True:
+            k1 = min(k + seg, n)
+            rows, status = _closed_loop(t0, dt, spf, k, k1, *params.arrays, env, law.A, law.B, law.C,
+                                        law.D, xc, u0, eidx, midx, mtrim, mwrap, R, NZ, X, Y, U, E, M,
+                                        work, *scratch)
+            if status != 0 or k1 >= n:
+                break
+            segment_done(rows, False)
+            k = k1
+    else:
+        rows, status = _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim,
+                                    mwrap, R, NZ, X, Y, U, E, M, work, m, xd_s, y_s,
+                                    seg if on_chunk is not None else 0, segment_done)
+    flight = record(rows, status)
+    if on_chunk is not None:
+        on_chunk(flight, done[0], rows)
+    return flight
 
 
 def _held(R: np.ndarray, spf: int, rows: int) -> np.ndarray:
@@ -811,8 +861,12 @@ def _held(R: np.ndarray, spf: int, rows: int) -> np.ndarray:
 
 
 def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, mwrap, R, NZ, X, Y,
-                 U, E, M, work, m, xd_s, y_s) -> tuple[int, int]:
-    """The Python-plugin path: the compiled loop one control period at a time."""
+                 U, E, M, work, m, xd_s, y_s, seg: int = 0,
+                 segment_done: Callable[[int, bool], None] | None = None) -> tuple[int, int]:
+    """The Python-plugin path: the compiled loop one control period at a time.
+
+    With ``seg`` > 0, ``segment_done(rows, False)`` is called after every ``seg`` steps.
+    """
     arrays = params.arrays
     pf, terms, tabi, tabf, act, eng, sen = arrays
     ne = eidx.size
@@ -841,6 +895,8 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
         if st != 0:
             return rows, st
         k += steps
+        if seg and k % seg == 0 and k < n and segment_done is not None:
+            segment_done(k, False)
     # the final row: outputs at the last state under the last inputs (what _segment just evaluated)
     U[n] = U[n - 1]
     E[n] = E[n - 1]

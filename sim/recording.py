@@ -654,11 +654,14 @@ class Recorder:
         tc = [rr.TimeColumn(TIMELINE, duration=_ns(t).astype("timedelta64[ns]"))]
         self._rec.send_columns(entity, indexes=tc, columns=rr.Scalars.columns(scalars=v))
 
-    def log_channel(self, name: str, t: np.ndarray, *, command=None, nonlinear=None, linear=None) -> None:
+    def log_channel(self, name: str, t: np.ndarray, *, command=None, nonlinear=None, linear=None,
+                    final: bool | None = None) -> None:
         """A controlled channel's command, nonlinear response and/or linear prediction.
 
         Values are in the unit given to :meth:`begin` for this channel; radians
-        are shown in degrees.
+        are shown in degrees. At the flight log's step the rows shown are those
+        of the flight state, plus the flight's last row: ``final`` says whether
+        ``t`` ends the flight (None: when its last time is the last row sent).
         """
         if name not in getattr(self, "_channels", {}):
             raise RecordingError(f"log_channel {name!r}: not a channel given to begin() "
@@ -669,7 +672,9 @@ class Recorder:
         t_ns = _ns(t)
         if self._dt_ns is not None and t.size > 1 and int(t_ns[1] - t_ns[0]) == self._dt_ns:
             keep = self._display_mask(t_ns)  # at the flight log's step: shown like the flight state
-            if t.size and not keep[-1] and self._last is not None and t_ns[-1] == _ns(self._last[0])[0]:
+            if final is None:
+                final = self._last is not None and t.size > 0 and t_ns[-1] == _ns(self._last[0])[0]
+            if t.size and not keep[-1] and final:
                 keep[-1] = True  # ... including the flight's last row
         for kind, v in (("command", command), ("nonlinear", nonlinear), ("linear", linear)):
             if v is not None:

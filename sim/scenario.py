@@ -344,6 +344,9 @@ class RunOptions:
     plant : str
         What the flights fly: ``"nonlinear"`` (our equations of motion) or ``"jsbsim"``
         (the aircraft exported to JSBSim; :mod:`flightsim.cli_plant`).
+    speed : float or None
+        With a viewer (``spawn`` / ``connect``): fly at this multiple of real time
+        (``--realtime [SPEED]``); None: as fast as the computer flies.
     """
 
     quick: bool = False
@@ -354,6 +357,12 @@ class RunOptions:
     progress: Progress = field(default_factory=lambda: Progress(enabled=False))
     extra: dict = field(default_factory=dict)
     plant: str = "nonlinear"
+    speed: float | None = None
+
+    @property
+    def live(self) -> bool:
+        """Whether a viewer watches (the flights stream to it while they fly)."""
+        return self.spawn or self.connect is not None
 
     @property
     def records(self) -> bool:
@@ -432,6 +441,11 @@ class Scenario:
             from .cli_plant import select_plant
 
             self._runner = select_plant(options)
+            if options.live:  # every flight streams to the viewer, as its own recording, as it flies
+                from .streaming import live_runner
+
+                self._runner = live_runner(self._runner, connect=options.connect, spawn=options.spawn,
+                                           scenario=self.name, speed=options.speed)
             result = self.run(options)
             if options.plant != "nonlinear":
                 result.notes.append(f"plant: {options.plant} (flights flown on it; designs made on "
@@ -534,6 +548,11 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         add_recording_arguments = None
     if add_recording_arguments is not None:
         add_recording_arguments(parser)
+        g = [a for a in parser._action_groups if a.title == "recording (Rerun)"]
+        (g[0] if g else parser).add_argument(
+            "--realtime", nargs="?", type=_positive_float, const=1.0, metavar="SPEED",
+            help="with --spawn or --connect: fly at SPEED times real time (default 1) to watch the "
+                 "flights as they happen")
     else:
         g = parser.add_argument_group("recording (Rerun)")
         g.add_argument("--rrd", metavar="PATH", help="write the recording here "
@@ -542,6 +561,16 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         g.add_argument("--spawn", action="store_true", help="stream the flights to a new Rerun viewer")
         g.add_argument("--connect", nargs="?", const="default", metavar="ADDR",
                        help="stream them to a running Rerun viewer")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return v
 
 
 def default_recording_path(name: str) -> Path:
@@ -573,7 +602,8 @@ def options_from_args(scenario: Scenario, args: argparse.Namespace, record: bool
                       rrd=rrd, spawn=bool(getattr(args, "spawn", False)),
                       connect=getattr(args, "connect", None),
                       progress=progress or Progress(), extra=extra,
-                      plant=getattr(args, "plant", None) or "nonlinear")
+                      plant=getattr(args, "plant", None) or "nonlinear",
+                      speed=getattr(args, "realtime", None))
 
 
 def add_run_arguments_namespace() -> argparse.Namespace:
@@ -713,17 +743,31 @@ def _record_one(rf: RecordedFlight, path: Path | None, spawn: bool, connect: str
         rec.status = log.status
 
 
+def rerun_command() -> list[str] | None:
+    """How to run the Rerun command-line tool: its binary in the ``rerun_cli`` package when there
+    is one (0.2 s to start), else ``python -m rerun`` (about 1 s: Python and the SDK's import),
+    else a ``rerun`` on the PATH; None when there is none."""
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is not None and spec.origin:
+        exe = Path(spec.origin).parent / ("rerun.exe" if sys.platform == "win32" else "rerun")
+        if exe.is_file() and os.access(exe, os.X_OK):
+            return [str(exe)]
+    if importlib.util.find_spec("rerun") is not None:
+        return [sys.executable, "-m", "rerun"]
+    found = shutil.which("rerun")
+    return [found] if found else None
+
+
 def merge_recordings(files: Sequence[Path], target: Path) -> bool:
     """Merge ``.rrd`` files (one recording each) into one file with ``rerun rrd merge``.
 
-    Returns False when the ``rerun`` command is not available or fails (the
-    files are then left as they are).
+    Rerun files cannot simply be concatenated (each ends with a footer that indexes it).
+    Returns False when the ``rerun`` tool is not available or fails (the files are then
+    left as they are).
     """
-    cmd = [sys.executable, "-m", "rerun"]
-    if importlib.util.find_spec("rerun") is None and shutil.which("rerun") is None:
+    cmd = rerun_command()
+    if cmd is None:
         return False
-    if importlib.util.find_spec("rerun") is None:
-        cmd = ["rerun"]
     try:
         proc = subprocess.run([*cmd, "rrd", "merge", *map(str, files), "-o", str(target)],
                               capture_output=True, text=True, timeout=300)
@@ -761,9 +805,10 @@ def write_recording(result: ScenarioResult, options: RunOptions) -> list[Path]:
         files = []
         for k, rf in enumerate(entries):
             path = None if tmpdir is None else tmpdir / f"{k:02d}.rrd"
-            spawn = options.spawn and k == 0
+            # the live flights started the viewer (options.live): these join it
+            spawn = False
             connect = options.connect if options.connect is not None else (
-                "default" if options.spawn and k > 0 else None)
+                "default" if options.spawn else None)
             if path is None and not spawn and connect is None:
                 continue
             _record_one(rf, path, spawn, connect, f"{result.name}: {rf.label}", base_props, summary)

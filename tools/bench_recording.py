@@ -67,9 +67,10 @@ def x15_closed_loop(seconds: float):
     ap = LinearAutopilot(law, rate_hz=100.0, method="zoh")
     commands = {"phi": Step(5 * DEG, 0.5), "beta": Step(1 * DEG, 0.5 * seconds)}
 
-    def go(path: str):
-        return fly(params, tp, ap, commands, duration=seconds, linear=plant, path=path)
+    def go(path: str, **kwargs):
+        return fly(params, tp, ap, commands, duration=seconds, linear=plant, path=path, **kwargs)
 
+    go.autopilot = ap
     return params, go
 
 
@@ -92,30 +93,64 @@ def best(fn, repeats: int) -> float:
     return out
 
 
-def measure(seconds: float, repeats: int) -> dict:
+def medians(fns: dict, repeats: int) -> dict:
+    """Median wall time of each function, s, the calls interleaved (a, b, c, a, b, c, ...) so that
+    the machine's load (2 shared cores) falls on all of them alike."""
+    times = {k: [] for k in fns}
+    for _ in range(repeats):
+        for k, fn in fns.items():
+            t = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t)
+    return {k: float(np.median(v)) for k, v in times.items()}
+
+
+def streamed(params, go, path_kind: str, out: Path, chunk_s: float) -> None:
+    """Fly while a background recorder streams the flight to ``out`` (returns once the file is closed)."""
+    from flightsim.streaming import BackgroundRecorder, FlightStream, channels_of
+
+    rec = BackgroundRecorder(out)
+    ap = go.autopilot
+    rec.begin(params, channels=channels_of(ap, params), properties={"kind": "benchmark"},
+              summary="# benchmark flight\n")
+    with rec:
+        f = go(path_kind, on_chunk=FlightStream(rec), chunk_s=chunk_s)
+        rec.status = f.reason
+
+
+def measure(seconds: float, repeats: int, chunk_s: float) -> dict:
     """Flight and recording wall times of the three flights, s, and the overhead, %."""
     import rerun  # noqa: F401  (imported once here, so that no figure below holds it)
     from flightsim.cli import build_parser
     from flightsim.replay import record_simulation, simulate_from_args
 
     res = {}
-    _, go = x15_closed_loop(seconds)
+    params, go = x15_closed_loop(seconds)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.rrd"
         for key, path in (("fly", "compiled"), ("fly_python", "python")):
             flight = go(path)                      # warm-up (compilation caches, first calls)
             record_closed_loop(flight, out)
-            t_fly = best(lambda path=path: go(path), repeats)
-            t_rec = best(lambda flight=flight: record_closed_loop(flight, out), repeats)
-            res[key] = {"rows": len(flight.t), "flight_s": t_fly, "recording_s": t_rec,
-                        "overhead_percent": 100.0 * t_rec / t_fly, "rrd_bytes": out.stat().st_size}
+            streamed(params, go, path, out, chunk_s)
+            m = medians({
+                "flight": lambda path=path: go(path),
+                "after": lambda path=path: record_closed_loop(go(path), out),
+                "streamed": lambda path=path: streamed(params, go, path, out, chunk_s),
+            }, repeats)
+            res[key] = {"rows": len(flight.t), "flight_s": m["flight"],
+                        "recording_s": m["after"] - m["flight"],
+                        "overhead_percent": 100.0 * (m["after"] / m["flight"] - 1.0),
+                        "streamed_s": m["streamed"],
+                        "streamed_overhead_percent": 100.0 * (m["streamed"] / m["flight"] - 1.0),
+                        "rrd_bytes": out.stat().st_size}
         args = build_parser().parse_args(["simulate", "f86", "--no-trim", "--duration", str(seconds)])
         log = simulate_from_args(args)
         record_simulation(log, args, out)
-        t_fly = best(lambda: simulate_from_args(args), repeats)
-        t_rec = best(lambda: record_simulation(log, args, out), repeats)
-        res["simulate"] = {"rows": len(log), "flight_s": t_fly, "recording_s": t_rec,
-                           "overhead_percent": 100.0 * t_rec / t_fly, "rrd_bytes": out.stat().st_size}
+        m = medians({"flight": lambda: simulate_from_args(args),
+                     "after": lambda: record_simulation(simulate_from_args(args), args, out)}, repeats)
+        res["simulate"] = {"rows": len(log), "flight_s": m["flight"], "recording_s": m["after"] - m["flight"],
+                           "overhead_percent": 100.0 * (m["after"] / m["flight"] - 1.0),
+                           "rrd_bytes": out.stat().st_size}
     return res
 
 
@@ -148,23 +183,34 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 s flights, 1 repeat (a smoke test)")
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--seconds", type=float, default=30.0, help="simulated time per flight, s")
+    ap.add_argument("--chunk", type=float, default=None,
+                    help="simulated time per streamed chunk, s (default: the file recorder's, "
+                         "flightsim.streaming.FILE_CHUNK_S)")
     ap.add_argument("--cli", action="store_true", help="also time whole commands (simulate, fly)")
     a = ap.parse_args(argv)
+    from flightsim.streaming import FILE_CHUNK_S
+
     seconds, repeats = (2.0, 1) if a.quick else (a.seconds, a.repeats)
-    res = {"seconds": seconds, "repeats": repeats, "flights": measure(seconds, repeats)}
+    chunk = a.chunk or FILE_CHUNK_S
+    res = {"seconds": seconds, "repeats": repeats, "chunk_s": chunk,
+           "flights": measure(seconds, repeats, chunk)}
     if a.cli:
-        res["cli"] = measure_cli(seconds, repeats)
+        res["cli"] = measure_cli(seconds, max(3, repeats // 3))
     if a.json:
         print(json.dumps(res, indent=2))
         return 0
-    print(f"Recording overhead, {seconds:g} s flights, best of {repeats}:")
-    print(f"  {'flight':12s} {'rows':>6s} {'flight [s]':>11s} {'recording [s]':>14s} {'overhead':>9s} "
-          f"{'file':>9s}")
+    print(f"Recording overhead, {seconds:g} s flights, medians of {repeats} interleaved runs:")
+    print(f"  {'flight':12s} {'rows':>6s} {'flight [s]':>11s} {'+after [s]':>11s} {'overhead':>9s} "
+          f"{'streamed [s]':>13s} {'overhead':>9s} {'file':>8s}")
     for k, r in res["flights"].items():
-        print(f"  {k:12s} {r['rows']:6d} {r['flight_s']:11.4f} {r['recording_s']:14.4f} "
-              f"{r['overhead_percent']:8.1f}% {r['rrd_bytes'] / 1e6:7.2f}MB")
+        st = (f"{r['streamed_s']:13.4f} {r['streamed_overhead_percent']:8.1f}%" if "streamed_s" in r
+              else f"{'-':>13s} {'-':>9s}")
+        print(f"  {k:12s} {r['rows']:6d} {r['flight_s']:11.4f} {r['recording_s']:11.4f} "
+              f"{r['overhead_percent']:8.1f}% {st} {r['rrd_bytes'] / 1e6:6.2f}MB")
+    print(f"  after: recorded once the flight is over; streamed: recorded from a thread while it flies "
+          f"({chunk:g} s chunks), until the file is closed")
     for c in res.get("cli", {}).values():
         print(f"  {c['command']} (whole command): {c['without_s']:.3f} s without, {c['with_s']:.3f} s "
               f"with a recording ({c['overhead_percent']:+.1f}%, Rerun's import included)")
