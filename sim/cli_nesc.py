@@ -12,6 +12,7 @@ from pathlib import Path
 
 from .nesc import (
     BAND_RULES,
+    DEFAULT_RULE,
     FLOWN_CASES,
     NescError,
     compare,
@@ -40,14 +41,20 @@ def register(subparsers) -> None:
     p.add_argument("--reference", metavar="DIR",
                    help="folder of the participants' Atmos_NN_* trajectories (default: the copy "
                         "kept with the tests)")
-    p.add_argument("--rule", choices=BAND_RULES, default="mean",
-                   help="band: the participants' largest deviation from their mean (mean, the "
-                        "data README's rule) or from the mean of the others (others, "
-                        "leave-one-out)")
+    p.add_argument("--rule", choices=BAND_RULES, default=DEFAULT_RULE,
+                   help="band: each participant's largest deviation from the mean of the others "
+                        "(others, leave-one-out: how ours is measured; the default) or from the "
+                        "mean of all, itself included (mean: half the gap when two share a signal)")
     p.add_argument("--dt", type=float, help="RK4 step in s (default 1 ms for the sphere and "
                                             "brick, 5 ms for the F-16)")
     p.add_argument("--table", action="store_true",
                    help="print every signal's row (default: a one-line summary per case)")
+    g = p.add_argument_group("recording (Rerun)")
+    g.add_argument("--rrd", metavar="PATH", help="write a Rerun recording of the cases here (one "
+                                                 "recording per case: ours, the participants', the check)")
+    g.add_argument("--spawn", action="store_true", help="show them in a new Rerun viewer")
+    g.add_argument("--connect", nargs="?", const="default", metavar="ADDR",
+                   help="send them to a running Rerun viewer")
     p.set_defaults(func=run)
 
 
@@ -85,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     if args.reference and not Path(args.reference).is_dir():
         return _fail(f"--reference {args.reference}: no such folder")
     results = []
+    recorded = []
     status = 0
     for cid in ids:
         try:
@@ -107,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
         if "png" in dirs:
             entry["png"] = str(plot_overlay(traj, refs, dirs["png"] / f"{tag}_flightsim.png", cmp))
         results.append(entry)
+        if args.rrd or args.spawn or args.connect is not None:
+            recorded.append((traj, refs, cmp))
         if not traj.completed or (cmp is not None and not cmp.passed):
             status = 1
         if not args.json:
@@ -122,6 +132,21 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{head}  {'PASS' if cmp.passed else 'FAIL'}: {len(cmp.signals)} signals, "
                       f"{len(cmp.failed)} beyond the band; worst {w.name} at "
                       f"{w.ratio:.3f} of its band")
+    out = {"rule": args.rule, "cases": results}
+    if recorded:
+        from .nesc_recording import record_cases
+        from .recording import RecordingError
+
+        cmd = "flightsim nesc " + " ".join(ids)
+        try:
+            files = record_cases(recorded, Path(args.rrd) if args.rrd else None, spawn=args.spawn,
+                                 connect=args.connect, properties={"command": cmd})
+        except (RecordingError, OSError) as exc:
+            return _fail(f"recording: {exc}")
+        out["recording"] = [str(f) for f in files]
+        if not args.json:
+            for f in files:
+                print(f"  wrote {f}")
     if args.json:
-        print(json.dumps({"rule": args.rule, "cases": results}, indent=2, default=float))
+        print(json.dumps(out, indent=2, default=float))
     return status

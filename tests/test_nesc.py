@@ -126,7 +126,7 @@ def test_shared_sphere_and_brick_cases_pass(flown, case):
     assert traj.completed
     refs = nesc.load_reference(case, REF)
     assert len(refs) >= 5
-    cmp = nesc.compare(traj, refs)  # the data README's rule
+    cmp = nesc.compare(traj, refs, rule="mean")  # the strict reading of the data README
     assert len(cmp.signals) >= 30
     assert cmp.passed, cmp.table()
 
@@ -145,11 +145,15 @@ def test_shared_f16_cases_pass_against_the_others_mean(cases, case):
     traj = nesc.fly_case(case, cases=cases)
     assert traj.completed
     refs = nesc.load_reference(case, REF)
-    cmp = nesc.compare(traj, refs, rule="others")
-    assert cmp.passed, cmp.table()
-    # and every signal three participants share is within twice the README band
-    strict = nesc.compare(traj, refs)
-    assert all(s.ratio < 2.0 for s in strict.signals if s.n_sims >= 3), strict.table()
+    cmp = nesc.compare(traj, refs)  # the default, leave-one-out band
+    assert cmp.rule == "others" and cmp.passed, cmp.table()
+    # signals three participants share are within 1.25 times the strict band as well (it is half
+    # the participants' gap where only two share a signal, and there we may sit just outside it)
+    strict = nesc.compare(traj, refs, "mean")
+    assert all(s.ratio < 1.25 for s in strict.signals if s.n_sims >= 3), strict.table()
+    # and one participant flies nearly our trajectory: the median of its largest distance from
+    # ours is under a quarter of the band
+    assert cmp.closest[1] < 0.25, cmp.closeness
 
 
 def test_f16_trim_matches_the_participants(cases):
@@ -290,21 +294,21 @@ def test_comparison_rules_on_known_numbers(cases):
                                                       "altitudeMsl_ft": np.full(11, 103.0)},
                            status="completed", wall_time_s=0.0, dt=0.1, integrator="-")
     refs = _fake([100.0, 101.0, 105.0])  # mean 102, largest deviation 3 (sim 2)
-    s = nesc.compare(traj, refs).signals[0]
+    s = nesc.compare(traj, refs, "mean").signals[0]
     assert (s.deviation, s.band, s.n_sims) == pytest.approx((1.0, 3.0, 3))
     assert s.band_others == pytest.approx(4.5)  # 105 against the mean 100.5 of the others
     assert s.floor == pytest.approx(1e-9 * 102.0)
     # a newcomer identical to the outermost participant: on the README band's edge, within the
     # leave-one-out band by (n - 1) / n
     traj.columns["altitudeMsl_ft"] = np.full(11, 105.0)
-    assert nesc.compare(traj, refs).signals[0].ratio == pytest.approx(1.0, rel=1e-7)  # floor
+    assert nesc.compare(traj, refs, "mean").signals[0].ratio == pytest.approx(1.0, rel=1e-7)  # floor
     assert nesc.compare(traj, refs, "others").signals[0].ratio == pytest.approx(2 / 3, rel=1e-7)
     traj.columns["altitudeMsl_ft"] = np.full(11, 105.01)
-    assert not nesc.compare(traj, refs).passed
+    assert not nesc.compare(traj, refs, "mean").passed
     # wrapped angles: 179 and -179 average to 180, not 0
     traj.columns["eulerAngle_deg_Yaw"] = np.full(11, -180.0)
     refs = _fake([179.0, -179.0], "eulerAngle_deg_Yaw")
-    s = [x for x in nesc.compare(traj, refs).signals if x.name == "eulerAngle_deg_Yaw"][0]
+    s = [x for x in nesc.compare(traj, refs, "mean").signals if x.name == "eulerAngle_deg_Yaw"][0]
     assert s.deviation == pytest.approx(0.0, abs=1e-9) and s.band == pytest.approx(1.0)
     with pytest.raises(nesc.NescError, match="rule"):
         nesc.compare(traj, refs, "median")

@@ -1,0 +1,77 @@
+"""``flightsim nesc --rrd``: one Rerun recording per case, read back with the Rerun SDK."""
+
+from __future__ import annotations
+
+import numpy as np
+from flightsim import nesc
+from flightsim.cli import main
+from flightsim.nesc_recording import GROUPS, case_summary_markdown, group_of
+from flightsim.replay import blueprint_views
+from rerun.chunk import RrdReader
+
+
+def _entities(reader, store) -> dict[str, int]:
+    rows: dict[str, int] = {}
+    for ch in reader.stream(store=store):
+        if not ch.is_static:
+            rows[ch.entity_path] = rows.get(ch.entity_path, 0) + ch.num_rows
+    return rows
+
+
+def test_cases_go_to_one_file_one_recording_each(tmp_path, capsys):
+    out = tmp_path / "nesc.rrd"
+    assert main(["nesc", "01", "07", "--rrd", str(out)]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    reader = RrdReader(out)
+    stores = reader.recordings()
+    assert len(stores) == 2
+    traj = nesc.fly_case("01")
+    refs = nesc.load_reference("01")
+    cmp = nesc.compare(traj, refs)
+    by_case = {}
+    for st in stores:
+        rows = _entities(reader, st)
+        key = "01" if any(e.startswith("/check/") for e in rows) else "07"
+        by_case[key] = rows
+    one = by_case["01"]
+    # every compared signal has its check, ours and each participant's series, all their rows
+    for s in cmp.signals:
+        ent = s.name.replace("/", "_")
+        n_ok = int((np.isfinite(nesc.reference_values(refs, s.name, traj.t)).sum(axis=0) >= 2).sum())
+        assert one[f"/check/{ent}"] == n_ok
+        assert one[f"/signals/{ent}/flightsim"] == traj.t.size
+        for sim, r in refs.items():
+            if s.name in r:
+                assert one[f"/signals/{ent}/{sim}"] == int(np.isfinite(r[s.name]).sum())
+    # case 7 has no participants here: its own signals only, nothing to check
+    assert not any(e.startswith("/check/") for e in by_case["07"])
+    assert all(e.endswith("/flightsim") for e in by_case["07"])
+    kinds = {k for k, _ in blueprint_views(out)}
+    assert {"TimeSeries", "3D", "TextDocument"} <= kinds
+
+
+def test_summary_names_the_verdict_and_the_closest_participant():
+    traj = nesc.fly_case("01")
+    cmp = nesc.compare(traj, nesc.load_reference("01"))
+    md = case_summary_markdown(traj, cmp)
+    assert "verdict: **PASS**" in md and f"closest participant: {cmp.closest[0]}" in md
+    assert md.count("\n| ") == len(cmp.signals) + 1  # header + a row per signal
+    assert "not compared" in case_summary_markdown(nesc.fly_case("07"), None)
+
+
+def test_every_signal_has_a_tab():
+    names = list(nesc.fly_case("01").columns)
+    tabs = {group_of(n) for n in names if n != "time"}
+    assert tabs <= {g for g, _ in GROUPS} and len(tabs) >= 4
+    assert group_of("eulerAngle_deg_Yaw") == "attitude and rates"
+    assert group_of("somethingElse") == GROUPS[-1][0]
+
+
+def test_recording_to_nothing_is_a_clear_error(capsys):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    assert main(["nesc", "01", "--connect", f"rerun+http://127.0.0.1:{port}/proxy"]) == 2
+    assert "no Rerun viewer is listening" in capsys.readouterr().err
