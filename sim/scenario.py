@@ -437,6 +437,8 @@ class Scenario:
     def execute(self, options: RunOptions) -> ScenarioResult:
         """:meth:`run`, timed, then the recording written; an exception becomes the result's error."""
         t0 = time.monotonic()
+        if options.records:  # Rerun's import (~0.5 s) overlaps the design and the flights
+            _preload("flightsim.recording", "rerun", "rerun.blueprint")
         try:
             from .cli_plant import select_plant
 
@@ -473,6 +475,20 @@ class Scenario:
         except ScenarioError as exc:
             print(f"{self.name}: error: {exc}", file=sys.stderr)
             return 2
+
+
+def _preload(*modules: str) -> None:
+    """Import modules on a thread of their own (a later import in this thread waits for it)."""
+    import threading
+
+    def load() -> None:
+        for m in modules:
+            try:
+                importlib.import_module(m)
+            except ImportError:  # the importing thread reports it when it needs the module
+                return
+
+    threading.Thread(target=load, name="flightsim-preload", daemon=True).start()
 
 
 # ------------------------------------------------------------------------------ discovery
@@ -716,9 +732,10 @@ def _decimation(t: np.ndarray, max_hz: float) -> int:
 
 def _record_one(rf: RecordedFlight, path: Path | None, spawn: bool, connect: str | None,
                 name: str, properties: Mapping[str, Any], summary: str,
-                max_hz: float = RECORDING_MAX_HZ) -> None:
-    from .recording import Recorder
+                max_hz: float = RECORDING_MAX_HZ):
+    """Start recording one flight on a recorder thread of its own; returns the recorder (to close)."""
     from .simulate import FlightLog
+    from .streaming import BackgroundRecorder
 
     f = rf.flight
     log = f.log
@@ -732,7 +749,8 @@ def _record_one(rf: RecordedFlight, path: Path | None, spawn: bool, connect: str
     props = {"kind": "scenario", "dt": float(log.meta.get("dt", 0.0)),
              "recorded_every_n_steps": k, "x0": log.X[0], "u0": log.U[0], "flight": rf.label}
     props.update(properties)
-    with Recorder(path, spawn=spawn, connect=connect, name=name) as rec:
+    rec = BackgroundRecorder(path, spawn=spawn, connect=connect, name=name)
+    try:
         rec.begin(params, channels=dict(rf.channels), properties=props, summary=summary,
                   path_ned=ned - ned[0])
         rec.log_flight_log(rlog)
@@ -741,6 +759,16 @@ def _record_one(rf: RecordedFlight, path: Path | None, spawn: bool, connect: str
             rec.log_channel(ch, rlog.t, command=None if cmd is None else cmd[rows], nonlinear=y[rows],
                             linear=None if lin is None else lin[rows])
         rec.status = log.status
+    except BaseException as exc:
+        rec.close(f"stopped by {type(exc).__name__}: {exc}")
+        raise
+    return rec
+
+
+def _viewer_up() -> bool:
+    from .recording import DEFAULT_GRPC_URL, viewer_listening
+
+    return viewer_listening(DEFAULT_GRPC_URL, 0.2)
 
 
 def rerun_command() -> list[str] | None:
@@ -803,17 +831,32 @@ def write_recording(result: ScenarioResult, options: RunOptions) -> list[Path]:
     tmpdir = Path(tempfile.mkdtemp(prefix="flightsim-rrd-")) if target is not None else None
     try:
         files = []
-        for k, rf in enumerate(entries):
-            path = None if tmpdir is None else tmpdir / f"{k:02d}.rrd"
-            # the live flights started the viewer (options.live): these join it
-            spawn = False
-            connect = options.connect if options.connect is not None else (
-                "default" if options.spawn else None)
-            if path is None and not spawn and connect is None:
-                continue
-            _record_one(rf, path, spawn, connect, f"{result.name}: {rf.label}", base_props, summary)
-            if path is not None:
-                files.append(path)
+        recorders = []
+        # the live flights started the viewer (options.live): these join it, or start it if none did
+        spawn_first = options.spawn and not _viewer_up()
+        try:  # the flights are recorded side by side, each on its own thread (Rerun's waits overlap)
+            for k, rf in enumerate(entries):
+                path = None if tmpdir is None else tmpdir / f"{k:02d}.rrd"
+                spawn = spawn_first and k == 0
+                connect = options.connect if options.connect is not None else (
+                    "default" if options.spawn and not spawn else None)
+                if path is None and connect is None and not spawn:
+                    continue
+                recorders.append(_record_one(rf, path, spawn, connect, f"{result.name}: {rf.label}",
+                                             base_props, summary))
+                if spawn:  # the later ones connect once it listens
+                    recorders[-1].wait()
+                if path is not None:
+                    files.append(path)
+        finally:
+            errors = []
+            for rec in recorders:
+                try:
+                    rec.close()
+                except Exception as exc:  # close them all, then report the first failure
+                    errors.append(exc)
+            if errors:
+                raise errors[0]
         if target is None or not files:
             return written
         target.parent.mkdir(parents=True, exist_ok=True)

@@ -51,6 +51,27 @@ _QUEUED = ("begin", "append", "flush_buffer", "log_flight_log", "log_channel", "
            "log_closed_loop", "log_summary_markdown", "set_properties", "style_series")
 
 
+#: the interpreter's thread switch interval while a recorder thread runs, s. The flight's
+#: compiled segments run without the GIL; when one returns, the flight thread waits for the
+#: recorder thread to hand the GIL back, up to the switch interval (5 ms by default), at every
+#: segment: a short interval makes that wait short.
+SWITCH_INTERVAL_S = 0.0005
+_switch_lock = threading.Lock()
+_switch_state = {"active": 0, "saved": None}
+
+
+def _switch_interval(delta: int) -> None:
+    with _switch_lock:
+        st = _switch_state
+        if delta > 0 and st["active"] == 0:
+            st["saved"] = sys.getswitchinterval()
+            sys.setswitchinterval(min(SWITCH_INTERVAL_S, st["saved"]))
+        st["active"] += delta
+        if st["active"] == 0 and st["saved"] is not None:
+            sys.setswitchinterval(st["saved"])
+            st["saved"] = None
+
+
 class BackgroundRecorder:
     """A :class:`~flightsim.recording.Recorder` whose calls run in order on a thread of its own.
 
@@ -67,6 +88,7 @@ class BackgroundRecorder:
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._error: BaseException | None = None
         self._closed = False
+        _switch_interval(+1)
         self._thread = threading.Thread(target=self._work, name="flightsim-recorder", daemon=True)
         self._thread.start()
 
@@ -128,7 +150,10 @@ class BackgroundRecorder:
         self._queue.put((self.recorder.close, (status,), {}, True))
         self._queue.put(None)
         self._closed = True
-        self._thread.join()
+        try:
+            self._thread.join()
+        finally:
+            _switch_interval(-1)
         self._raise()
 
     def __enter__(self) -> BackgroundRecorder:

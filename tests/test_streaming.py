@@ -161,6 +161,18 @@ def test_a_failing_recorder_call_is_raised_and_the_file_is_still_closed(setup, t
     assert open_recording(path).properties["status"] == "broken"
 
 
+def test_the_switch_interval_is_short_while_recording_and_restored_after(setup, tmp_path):
+    import sys
+
+    params, _, ap, _ = setup
+    before = sys.getswitchinterval()
+    rec = BackgroundRecorder(tmp_path / "x.rrd")
+    assert sys.getswitchinterval() <= 0.0005 + 1e-12
+    rec.begin(params, channels=channels_of(ap, params))
+    rec.close()
+    assert sys.getswitchinterval() == before
+
+
 def test_pacer_holds_real_time():
     pace = Pacer(4.0)
     t0 = time.monotonic()
