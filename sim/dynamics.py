@@ -34,9 +34,18 @@ tables, about the aero reference point, moved to the CG) and the thrust of each
 engine (with its offset), plus an external force and moment about the CG (``pf[P_FEXT:
 P_FEXT + 6]``, body axes; zero for aircraft defined by their files): the slot through which
 a vehicle whose forces are computed outside the kernel (a DAVE-ML model evaluated in Python,
-:mod:`flightsim.nesc`) enters the same equations of motion. Air data use the velocity
-relative to the wind: a steady wind in local NED plus a linear shear with altitude
-(``wind = pf[P_WIND:+3] + pf[P_WIND_GRAD:+3] * h``). At zero airspeed the air-data angles are
+:mod:`flightsim.nesc`) enters the same equations of motion.
+
+A vehicle defined by DAVE-ML files (``[daveml]`` of its aircraft file) brings a compiled
+program ``prg`` (:mod:`flightsim.daveml_tape`; its numbers follow the tables' in ``tabf``):
+its inputs are read from the outputs already computed (air data, Earth-relative rates,
+effector positions), it runs in the scratch ``cw[N_COEF_SCRATCH:]``, and its outputs add to
+the six aerodynamic coefficients (destinations ``D_COEF + j``, about the aero reference point)
+and to the thrust force and moment (``D_THRUST + j``: body-axis force, lbf, and moment about
+the aero reference point, ft lbf, both moved to the CG). ``prg`` is empty for the others.
+
+Air data use the velocity relative to the wind: a steady wind in local NED plus a linear shear
+with altitude (``wind = pf[P_WIND:+3] + pf[P_WIND_GRAD:+3] * h``). At zero airspeed the air-data angles are
 0 and the rate normalisations use the airspeed floor ``pf[P_VMIN_HAT]``.
 
 The alpha-dot and beta-dot derivatives make the aerodynamic force depend on the
@@ -54,6 +63,7 @@ import numba
 import numpy as np
 
 from .atmosphere import us76
+from .daveml_tape import H_NIN, H_NOUT, H_NREG, H_SIZE, run_tape
 from .earth import geodetic_kernel, gravitation_kernel
 
 # --- scalar parameter vector layout (pf) -------------------------------------
@@ -154,7 +164,14 @@ Y_FX, Y_FY, Y_FZ, Y_L, Y_M, Y_N, Y_THRUST, Y_C = 19, 20, 21, 22, 23, 24, 25, 26
 Y_RHO, Y_ASOUND, Y_PHAT, Y_QHAT, Y_RHAT, Y_VG, Y_CHI = 32, 33, 34, 35, 36, 37, 38
 Y_LAT, Y_LON, Y_VN, Y_VE, Y_VD, Y_GLOC, Y_TEMP, Y_PRES = 39, 40, 41, 42, 43, 44, 45, 46
 Y_PE, Y_QE, Y_RE = 47, 48, 49
-N_SCRATCH = 18
+#: the kernel's own scratch (coefficients: steady, per alphadot_hat, per betadot_hat) ...
+N_COEF_SCRATCH = 18
+#: ... then the registers of a DAVE-ML program (flightsim.params refuses a larger program)
+N_TAPE_REGISTERS = 256
+N_SCRATCH = N_COEF_SCRATCH + N_TAPE_REGISTERS
+# destinations of a DAVE-ML program's outputs (the binding word of each output record)
+D_COEF = 0  # 6: the aerodynamic coefficients, in the kernel's order (CD or CX, CY, ...)
+D_THRUST = 6  # 6: thrust force Fx, Fy, Fz (lbf) and moment L, M, N (ft lbf) about the aero reference
 NY_BASE = len(OUTPUT_BASE)  # then one deflection per control, then one reading per sensor
 
 # variable codes used by linear terms and tables (besides output indices >= 0)
@@ -283,7 +300,7 @@ def _coef_to_body(c0, c1, c2, c3, c4, c5, axes, ca, sa, cb, sb, qs, b, cbar, rx,
 # _nrt=False: the kernel allocates nothing, and without the runtime numba emits no atomic
 # reference counting of the thirteen array arguments (measured: 250 -> 160 ns per call).
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, full=True):
+def evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw, full=True):
     """Evaluate state derivatives ``xdot`` and outputs ``y`` at (t, x, u).
 
     Parameters
@@ -294,12 +311,14 @@ def evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, full=Tr
         State (float64 or complex128), layout of :mod:`flightsim.params`.
     u : ndarray
         Commands, one per control, internal units.
-    pf, terms, tabi, tabf, act, eng, sen : ndarray
-        The packed aircraft and environment (:class:`flightsim.params.Params`).
+    pf, terms, tabi, tabf, act, eng, sen, prg : ndarray
+        The packed aircraft and environment (:class:`flightsim.params.Params`); ``prg`` is
+        the int64 DAVE-ML program, empty for aircraft without one.
     xdot, y : ndarray
         Outputs, written in place (same dtype as x).
     cw : ndarray
-        Scratch of at least :data:`N_SCRATCH` entries, same dtype as x.
+        Scratch of :data:`N_SCRATCH` entries (or :data:`N_COEF_SCRATCH` plus the program's
+        registers), same dtype as x.
     full : bool
         Compute every output; when False (inner RK stages) only those the
         derivatives and sensors need are guaranteed.
@@ -446,6 +465,22 @@ def evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, full=Tr
     y[Y_QHAT] = qk * cbar * half_v
     y[Y_RHAT] = rs * b * half_v
 
+    # --- a DAVE-ML program: inputs from the outputs so far, registers after the kernel's scratch
+    npg = prg.shape[0]
+    pout = 0
+    if npg > 0:
+        y[Y_PE] = pk
+        y[Y_QE] = qk
+        y[Y_RE] = rk
+        pout = H_SIZE + 2 * prg[H_NIN]
+        if cw.shape[0] < N_COEF_SCRATCH + prg[H_NREG]:  # scratch too small: NaN forces, no overrun
+            qbar = qbar + np.nan
+            npg = 0
+        else:
+            for i in range(prg[H_NIN]):
+                cw[N_COEF_SCRATCH + prg[H_SIZE + 2 * i]] = y[prg[H_SIZE + 2 * i + 1]]
+            run_tape(prg, tabf, cw[N_COEF_SCRATCH:])
+
     # --- aerodynamic coefficients: steady part C, and per alphadot_hat / betadot_hat
     # cw: caller's scratch of x's dtype: [0:6] steady, [6:12] per alphadot_hat, [12:18] per betadot_hat
     for j in range(6):
@@ -471,6 +506,11 @@ def evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, full=Tr
             cw[12 + ci] += val
         else:
             cw[ci] += val * y[m]
+    if npg > 0:
+        for j in range(prg[H_NOUT]):
+            dest = prg[pout + 2 * j + 1]
+            if dest < D_THRUST:
+                cw[dest - D_COEF] += cw[N_COEF_SCRATCH + prg[pout + 2 * j]]
     if pf[P_HAS_POLAR] != 0.0:
         dcl = cw[2] - pf[P_CLMIN]
         cw[0] += pf[P_CD0] + pf[P_K] * dcl * dcl
@@ -522,6 +562,32 @@ def evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, full=Tr
         tl += tval * (py * dz - pz * dy)
         tm += tval * (pz * dx - px * dz)
         tn += tval * (px * dy - py * dx)
+    if npg > 0:  # the program's thrust, about the aero reference point
+        fpx = zero
+        fpy = zero
+        fpz = zero
+        for j in range(prg[H_NOUT]):
+            dest = prg[pout + 2 * j + 1]
+            v_ = cw[N_COEF_SCRATCH + prg[pout + 2 * j]]
+            if dest == D_THRUST:
+                fpx = fpx + v_
+            elif dest == D_THRUST + 1:
+                fpy = fpy + v_
+            elif dest == D_THRUST + 2:
+                fpz = fpz + v_
+            elif dest == D_THRUST + 3:
+                tl += v_
+            elif dest == D_THRUST + 4:
+                tm += v_
+            elif dest == D_THRUST + 5:
+                tn += v_
+        tx += fpx
+        ty += fpy
+        tz += fpz
+        tl += ry_ * fpz - rz_ * fpy
+        tm += rz_ * fpx - rx_ * fpz
+        tn += rx_ * fpy - ry_ * fpx
+        thrust += fpx
 
     # --- translational acceleration without the alpha_dot / beta_dot force
     mass = pf[P_MASS]

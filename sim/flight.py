@@ -72,10 +72,10 @@ class FlightError(ValueError):
 
 # ------------------------------------------------------------------------------ compiled parts
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _measure(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, midx, mtrim, mwrap,
+def _measure(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw, midx, mtrim, mwrap,
              noise, m):
     """Measurements m = signal(x, u) - trim + noise; signal index into [y, x, p_s, r_s]."""
-    dyn.evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, True)
+    dyn.evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw, True)
     ny = y.shape[0]
     nx = x.shape[0]
     for j in range(midx.shape[0]):
@@ -98,7 +98,7 @@ def _measure(t, x, u, pf, terms, tabi, tabf, act, eng, sen, xdot, y, cw, midx, m
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _closed_loop(t0, dt, spf, pf, terms, tabi, tabf, act, eng, sen, env, A, B, C, D, xc, utrim,
+def _closed_loop(t0, dt, spf, pf, terms, tabi, tabf, act, eng, sen, prg, env, A, B, C, D, xc, utrim,
                  eidx, midx, mtrim, mwrap, R, NZ, X, Y, U, E, M, work, w, e, m, xcn, xd_s, y_s):
     """RK4 with a discrete linear controller every ``spf`` steps, all compiled.
 
@@ -120,7 +120,7 @@ def _closed_loop(t0, dt, spf, pf, terms, tabi, tabf, act, eng, sen, env, A, B, C
         t = t0 + k * dt
         if k % spf == 0:
             f = k // spf
-            _measure(t, X[k], u, pf, terms, tabi, tabf, act, eng, sen, xd_s, y_s, cw, midx, mtrim,
+            _measure(t, X[k], u, pf, terms, tabi, tabf, act, eng, sen, prg, xd_s, y_s, cw, midx, mtrim,
                      mwrap, NZ[f], m)
             for j in range(nr):
                 w[j] = R[f, j]
@@ -176,16 +176,16 @@ def _closed_loop(t0, dt, spf, pf, terms, tabi, tabf, act, eng, sen, env, A, B, C
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t, xk, u, dt, pf, terms, tabi, tabf, act, eng, sen, Y[k], work)
+        rk4_step(t, xk, u, dt, pf, terms, tabi, tabf, act, eng, sen, prg, Y[k], work)
         st = _check(X[k], Y[k], env)
         if st != 0:
             return k + 1, st
-    _final_row(t0 + n * dt, n, pf, terms, tabi, tabf, act, eng, sen, X, Y, U, E, M, work)
+    _final_row(t0 + n * dt, n, pf, terms, tabi, tabf, act, eng, sen, prg, X, Y, U, E, M, work)
     return n + 1, _check(X[n], Y[n], env)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _final_row(t, n, pf, terms, tabi, tabf, act, eng, sen, X, Y, U, E, M, work):
+def _final_row(t, n, pf, terms, tabi, tabf, act, eng, sen, prg, X, Y, U, E, M, work):
     """Row n: outputs at the last state under the last held inputs."""
     for i in range(U.shape[1]):
         U[n, i] = U[n - 1, i]
@@ -193,11 +193,11 @@ def _final_row(t, n, pf, terms, tabi, tabf, act, eng, sen, X, Y, U, E, M, work):
         E[n, i] = E[n - 1, i]
     for i in range(M.shape[1]):
         M[n, i] = M[n - 1, i]
-    dyn.evaluate(t, X[n], U[n], pf, terms, tabi, tabf, act, eng, sen, work[0], Y[n], work[6], True)
+    dyn.evaluate(t, X[n], U[n], pf, terms, tabi, tabf, act, eng, sen, prg, work[0], Y[n], work[6], True)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _segment(t0, dt, k0, nsteps, u, pf, terms, tabi, tabf, act, eng, sen, env, X, Y, U, work,
+def _segment(t0, dt, k0, nsteps, u, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, U, work,
              midx, mtrim, mwrap, noise, m, xd_s, y_s):
     """Steps k0 .. k0+nsteps-1 with inputs u held, then the measurements at the state reached.
 
@@ -212,12 +212,12 @@ def _segment(t0, dt, k0, nsteps, u, pf, terms, tabi, tabf, act, eng, sen, env, X
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t0 + k * dt, xk, uk, dt, pf, terms, tabi, tabf, act, eng, sen, Y[k], work)
+        rk4_step(t0 + k * dt, xk, uk, dt, pf, terms, tabi, tabf, act, eng, sen, prg, Y[k], work)
         st = _check(X[k], Y[k], env)
         if st != 0:
             return k + 1, st
     k = k0 + nsteps
-    _measure(t0 + k * dt, X[k], u, pf, terms, tabi, tabf, act, eng, sen, xd_s, y_s, work[6], midx,
+    _measure(t0 + k * dt, X[k], u, pf, terms, tabi, tabf, act, eng, sen, prg, xd_s, y_s, work[6], midx,
              mtrim, mwrap, noise, m)
     return k, 0
 
@@ -814,7 +814,7 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
                  U, E, M, work, m, xd_s, y_s) -> tuple[int, int]:
     """The Python-plugin path: the compiled loop one control period at a time."""
     arrays = params.arrays
-    pf, terms, tabi, tabf, act, eng, sen = arrays
+    pf, terms, tabi, tabf, act, eng, sen, prg = arrays
     ne = eidx.size
     u = u0.copy()
     _measure(t0, X[0], u, *arrays, xd_s, y_s, work[6], midx, mtrim, mwrap, NZ[0], m)
@@ -836,7 +836,7 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
         u[eidx] += e
         f += 1
         noise_next = NZ[min(f, NZ.shape[0] - 1)]
-        rows, st = _segment(t0, dt, k, steps, u, pf, terms, tabi, tabf, act, eng, sen, env, X, Y, U,
+        rows, st = _segment(t0, dt, k, steps, u, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, U,
                             work, midx, mtrim, mwrap, noise_next, m, xd_s, y_s)
         if st != 0:
             return rows, st

@@ -77,7 +77,7 @@ def make_work(nx, ny):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def rk4_step(t, x, u, dt, pf, terms, tabi, tabf, act, eng, sen, y, work):
+def rk4_step(t, x, u, dt, pf, terms, tabi, tabf, act, eng, sen, prg, y, work):
     """One RK4 step in place on ``x``; ``y`` receives the outputs at the step's start.
 
     ``work`` is scratch from :func:`make_work`.
@@ -90,23 +90,23 @@ def rk4_step(t, x, u, dt, pf, terms, tabi, tabf, act, eng, sen, y, work):
     xt = work[4, :nx]
     ys = work[5, : y.shape[0]]
     cw = work[6]
-    dyn.evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, k1, y, cw)
+    dyn.evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, k1, y, cw)
     for i in range(nx):
         xt[i] = x[i] + 0.5 * dt * k1[i]
-    dyn.evaluate(t + 0.5 * dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, k2, ys, cw, False)
+    dyn.evaluate(t + 0.5 * dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, prg, k2, ys, cw, False)
     for i in range(nx):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    dyn.evaluate(t + 0.5 * dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, k3, ys, cw, False)
+    dyn.evaluate(t + 0.5 * dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, prg, k3, ys, cw, False)
     for i in range(nx):
         xt[i] = x[i] + dt * k3[i]
-    dyn.evaluate(t + dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, k4, ys, cw, False)
+    dyn.evaluate(t + dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, prg, k4, ys, cw, False)
     for i in range(nx):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     _normalize_quaternion(x)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _rk4_loop(t0, U, dt, pf, terms, tabi, tabf, act, eng, sen, env, X, Y, work):
+def _rk4_loop(t0, U, dt, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, work):
     """The stepping loop proper: row k of X holds the state, row k+1 is stepped in place."""
     n = U.shape[0]
     nx = X.shape[1]
@@ -114,24 +114,24 @@ def _rk4_loop(t0, U, dt, pf, terms, tabi, tabf, act, eng, sen, env, X, Y, work):
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t0 + k * dt, xk, U[k], dt, pf, terms, tabi, tabf, act, eng, sen, Y[k], work)
+        rk4_step(t0 + k * dt, xk, U[k], dt, pf, terms, tabi, tabf, act, eng, sen, prg, Y[k], work)
         st = _check(X[k], Y[k], env)
         if st != 0:
             return k + 1, st
-    dyn.evaluate(t0 + n * dt, X[n], U[n - 1], pf, terms, tabi, tabf, act, eng, sen, work[0], Y[n],
+    dyn.evaluate(t0 + n * dt, X[n], U[n - 1], pf, terms, tabi, tabf, act, eng, sen, prg, work[0], Y[n],
                  work[6], True)
     return n + 1, _check(X[n], Y[n], env)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def rk4_run(t0, x0, U, dt, pf, terms, tabi, tabf, act, eng, sen, env, X, Y):
+def rk4_run(t0, x0, U, dt, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y):
     """Integrate ``U.shape[0]`` steps from x0; log rows 0..n of X (states) and Y (outputs).
 
     Returns ``(rows_logged, status)``; status indexes :data:`STATUS`.
     """
     X[0] = x0
     work = make_work(X.shape[1], Y.shape[1])
-    return _rk4_loop(t0, U, dt, pf, terms, tabi, tabf, act, eng, sen, env, X, Y, work)
+    return _rk4_loop(t0, U, dt, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, work)
 
 
 def envelope_vector(envelope: dict[str, float]) -> np.ndarray:

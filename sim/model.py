@@ -3,6 +3,12 @@
 :func:`load_aircraft` turns a file into an :class:`Aircraft` in internal units
 (ft, slug, s, rad, lbf). Every problem is an :class:`AircraftFileError` whose
 message names the file, the key and what was expected.
+
+An aircraft may take its aerodynamic coefficients and its thrust from DAVE-ML files
+(``[daveml.aero]``, ``[daveml.propulsion]``): the loader reads them, checks the mapping of
+every DAVE-ML input to a kernel signal (with units) and of each output to a coefficient or a
+thrust component, and compiles them into one tape (:mod:`flightsim.daveml_tape`) that the
+dynamics kernel runs.
 """
 
 from __future__ import annotations
@@ -16,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from .daveml import DaveMLError, DaveMLModel, load_daveml
+from .daveml_tape import Tape, TapeError, TapePart, compile_tape, required_inputs
 from .units import UNITS, kind_of
 
 FORMAT = "flightsim-aircraft-1"
@@ -71,6 +79,35 @@ SENSOR_SIGNALS = (
     "qbar",
     "mach",
 )
+
+
+#: kernel signals a DAVE-ML input may read (besides control positions), with their unit kind
+DAVEML_SIGNALS = {
+    "V": "speed",
+    "alpha": "angle",
+    "beta": "angle",
+    "p": "angular rate",
+    "q": "angular rate",
+    "r": "angular rate",
+    "p_e": "angular rate",
+    "q_e": "angular rate",
+    "r_e": "angular rate",
+    "h": "length",
+    "mach": "dimensionless",
+    "qbar": "pressure",
+}
+#: DAVE-ML propulsion outputs the kernel takes: body-axis force and moment
+DAVEML_THRUST = ("Fx", "Fy", "Fz", "L", "M", "N")
+#: unit spellings of DAVE-ML files (AIAA S-119 style) and the flightsim unit they mean
+DAVEML_UNITS = {"ft_s": "ft/s", "m_s": "m/s", "kts": "kt", "deg": "deg", "rad": "rad",
+                "deg_s": "deg/s", "rad_s": "rad/s", "ft": "ft", "m": "m", "ft2": "ft^2", "m2": "m^2",
+                "nd": "1", "pct": "percent", "lbf": "lbf", "ftlbf": "ft*lbf", "lbf_ft": "ft*lbf",
+                "ft_lbf": "ft*lbf", "lbf_ft2": "psf", "psf": "psf"}
+#: a dimensionless signal read in percent (a throttle 0..1 as a power lever 0..100 %)
+PERCENT = 0.01
+# AIAA standard names of the reference geometry, checked against [geometry] when a model has them
+_DAVEML_GEOMETRY = {"referenceWingArea": ("S", "ft^2"), "referenceWingSpan": ("b", "ft"),
+                    "referenceWingChord": ("cbar", "ft")}
 
 
 class AircraftFileError(ValueError):
@@ -231,6 +268,72 @@ class Sensor:
     bias: float = 0.0
 
 
+@dataclass(frozen=True)
+class DaveMLInput:
+    """How one DAVE-ML input is fed: a kernel signal, converted to the file's unit.
+
+    Attributes
+    ----------
+    name : str
+        The DAVE-ML input (name or varID, as the aircraft file writes it).
+    signal : str
+        A key of :data:`DAVEML_SIGNALS` or a control name.
+    unit : str
+        The unit the file wants (a flightsim unit, or ``percent``).
+    scale : float
+        Internal value times ``scale`` is the value in ``unit``.
+    """
+
+    name: str
+    signal: str
+    unit: str
+    scale: float
+
+
+@dataclass(frozen=True)
+class DaveMLFile:
+    """One ``[daveml.aero]`` or ``[daveml.propulsion]`` table.
+
+    Attributes
+    ----------
+    role : str
+        ``"aero"`` (outputs: coefficients) or ``"propulsion"`` (outputs: thrust force and
+        moment, body axes, about the aero reference point).
+    file : str
+        The DAVE-ML file, resolved.
+    source : str
+        Where it comes from.
+    inputs : tuple of DaveMLInput
+    outputs : tuple of (str, str)
+        ``(destination, DAVE-ML variable)``: a coefficient name of the aircraft's aero axes,
+        or one of :data:`DAVEML_THRUST`.
+    model : DaveMLModel
+        The loaded file.
+    """
+
+    role: str
+    file: str
+    source: str
+    inputs: tuple[DaveMLInput, ...]
+    outputs: tuple[tuple[str, str], ...]
+    model: DaveMLModel = field(compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class DaveML:
+    """An aircraft's DAVE-ML models and their compiled tape (inputs and outputs in file order).
+
+    Attributes
+    ----------
+    files : tuple of DaveMLFile
+    tape : Tape
+        One tape for all files: its inputs and outputs are the files', concatenated.
+    """
+
+    files: tuple[DaveMLFile, ...]
+    tape: Tape = field(compare=False, repr=False)
+
+
 @dataclass
 class Aircraft:
     """An aircraft in internal units, as read from its file.
@@ -263,6 +366,8 @@ class Aircraft:
     reference : dict of str to Quantity
     quantities : dict of str to Quantity
         Every quantity of the file by its dotted key, with its source.
+    daveml : DaveML or None
+        Coefficients and thrust from DAVE-ML files (added to the terms, tables and engines).
     """
 
     name: str
@@ -285,6 +390,7 @@ class Aircraft:
     envelope: dict[str, float] = field(default_factory=dict)
     reference: dict[str, Quantity] = field(default_factory=dict)
     quantities: dict[str, Quantity] = field(default_factory=dict)
+    daveml: DaveML | None = None
 
     @property
     def control_names(self) -> list[str]:
@@ -315,6 +421,11 @@ class Aircraft:
                 for c in self.controls.values()
             },
             "engines": [e.name for e in self.engines],
+            "daveml": None if self.daveml is None else {
+                f.role: {"file": f.file, "source": f.source,
+                         "inputs": {i.name: {"signal": i.signal, "unit": i.unit} for i in f.inputs},
+                         "outputs": dict(f.outputs)}
+                for f in self.daveml.files},
             "sensors": {s.name: s.signal for s in self.sensors.values()},
             "quantities": {
                 k: {"value": q.raw, "unit": q.unit, "source": q.source}
@@ -422,6 +533,7 @@ _TOP_KEYS = {
     "sensors",
     "envelope",
     "reference",
+    "daveml",
 }
 
 
@@ -674,6 +786,139 @@ def _read_sensors(r: _Reader, data: dict) -> dict[str, Sensor]:
     return out
 
 
+def _daveml_base(path: str) -> Path:
+    p = Path(path)
+    return p.resolve().parent if p.is_file() else aircraft_dir()
+
+
+def _read_daveml_file(r: _Reader, t: Any, role: str, base: Path, axes: str,
+                      controls: dict[str, Control], geometry: dict[str, float]) -> DaveMLFile:
+    key = f"daveml.{role}"
+    if not isinstance(t, dict):
+        raise r.fail(key, "expected a table { file, source, inputs, outputs }")
+    r.check_keys(t, f"{key}.", {"file", "source", "inputs", "outputs"},
+                 {"file", "source", "inputs", "outputs"})
+    f = t["file"]
+    if not isinstance(f, str) or not f.strip():
+        raise r.fail(f"{key}.file", "expected the path of a DAVE-ML file (relative to the aircraft "
+                                    "file's folder)")
+    fp = Path(f) if Path(f).is_absolute() else base / f
+    if not fp.is_file():
+        raise r.fail(f"{key}.file", f"no such file {fp}; expected a DAVE-ML file")
+    try:
+        model = load_daveml(fp)
+    except (DaveMLError, OSError) as exc:
+        raise r.fail(f"{key}.file", f"not a usable DAVE-ML model: {exc}") from None
+    src = t["source"]
+    if not isinstance(src, str) or not src.strip():
+        raise r.fail(f"{key}.source", "missing; every model must say where it comes from")
+    name = fp.name
+    inputs_t, outputs_t = t["inputs"], t["outputs"]
+    if not isinstance(inputs_t, dict):
+        raise r.fail(f"{key}.inputs", "expected a table: DAVE-ML input = { signal, unit }")
+    if not isinstance(outputs_t, dict) or not outputs_t:
+        raise r.fail(f"{key}.outputs", "expected a table: destination = \"DAVE-ML variable\"")
+    dml_inputs = [s.name for s in model.inputs]
+    signals = [*DAVEML_SIGNALS, *controls]
+    inputs: list[DaveMLInput] = []
+    seen: dict[str, str] = {}
+    for iname, spec in inputs_t.items():
+        ikey = f"{key}.inputs.{iname}"
+        try:
+            vid = model.var_id(iname)
+        except DaveMLError:
+            raise r.fail(ikey, f"not a variable of {name}; its inputs are {dml_inputs}") from None
+        v = model.variables[vid]
+        if v.kind != "input":
+            raise r.fail(ikey, f"a {v.kind} variable of {name}, not an input; its inputs are "
+                               f"{dml_inputs}")
+        if vid in seen:
+            raise r.fail(ikey, f"the same DAVE-ML input as {seen[vid]!r}")
+        seen[vid] = iname
+        if not isinstance(spec, dict):
+            raise r.fail(ikey, "expected { signal, unit }")
+        r.check_keys(spec, f"{ikey}.", {"signal", "unit"}, {"signal", "unit"})
+        sig = spec["signal"]
+        if sig in DAVEML_SIGNALS:
+            kind = DAVEML_SIGNALS[sig]
+        elif sig in controls:
+            kind = "angle" if controls[sig].kind == "surface" else "dimensionless"
+        else:
+            raise r.fail(f"{ikey}.signal", f"expected one of {', '.join(signals)}, got {sig!r}")
+        unit = spec["unit"]
+        if unit == "percent" and kind == "dimensionless":
+            factor = PERCENT
+        elif isinstance(unit, str) and kind_of(unit) == kind:
+            factor = UNITS[unit][1]
+        else:
+            extra = " or 'percent'" if kind == "dimensionless" else ""
+            raise r.fail(f"{ikey}.unit", f"signal {sig} is of kind {kind!r}: expected a unit of that "
+                                         f"kind{extra}, got {unit!r}")
+        declared = DAVEML_UNITS.get(v.units)
+        if declared is None:
+            raise r.fail(f"{ikey}.unit", f"{name} declares {v.name} in {v.units!r}, which flightsim "
+                                         f"cannot check; known DAVE-ML units: {', '.join(DAVEML_UNITS)}")
+        if declared != unit:
+            raise r.fail(f"{ikey}.unit", f"{name} declares {v.name} in {v.units!r}: expected unit "
+                                         f"{declared!r}, got {unit!r}")
+        inputs.append(DaveMLInput(iname, sig, unit, 1.0 / factor))
+    allowed = COEFFICIENTS[axes] if role == "aero" else DAVEML_THRUST
+    outputs = []
+    for dest, var in outputs_t.items():
+        okey = f"{key}.outputs.{dest}"
+        if dest not in allowed:
+            what = f"a coefficient of {axes} axes" if role == "aero" else "a body-axis thrust component"
+            raise r.fail(okey, f"unknown destination; expected {what}: {', '.join(allowed)}")
+        if not isinstance(var, str):
+            raise r.fail(okey, f"expected the name or varID of a variable of {name}")
+        try:
+            vid = model.var_id(var)
+        except DaveMLError:
+            raise r.fail(okey, f"{var!r} is not a variable of {name}; its outputs are "
+                               f"{[s.name for s in model.outputs]}") from None
+        v = model.variables[vid]
+        want = "1" if role == "aero" else ("lbf" if dest in ("Fx", "Fy", "Fz") else "ft*lbf")
+        if DAVEML_UNITS.get(v.units) != want:
+            raise r.fail(okey, f"{name} gives {v.name} in {v.units!r}; expected {want!r}")
+        outputs.append((dest, var))
+    try:
+        need = required_inputs(model, [o[1] for o in outputs])
+    except TapeError as exc:
+        raise r.fail(f"{key}.outputs", str(exc)) from None
+    missing = [model.variables[k].name for k in need if k not in seen]
+    if missing:
+        raise r.fail(f"{key}.inputs", f"the outputs need the input(s) {missing} of {name}; map each "
+                                      "to { signal, unit }")
+    for std, (gkey, gunit) in _DAVEML_GEOMETRY.items():
+        ids = [k for k, v in model.variables.items() if v.name == std and v.kind == "constant"]
+        if len(ids) == 1 and DAVEML_UNITS.get(model.variables[ids[0]].units) == gunit:
+            theirs = model.constants[ids[0]]
+            ours = geometry[gkey]
+            if abs(ours - theirs) > 1e-9 * abs(theirs):
+                raise r.fail(f"geometry.{gkey}", f"{ours:.10g} {gunit} differs from {name}'s {std} = "
+                                                 f"{theirs:.10g}; expected the same reference geometry")
+    return DaveMLFile(role, str(fp), src, tuple(inputs), tuple(outputs), model)
+
+
+def _read_daveml(r: _Reader, data: dict, axes: str, controls: dict[str, Control],
+                 geometry: dict[str, float]) -> DaveML | None:
+    if "daveml" not in data:
+        return None
+    d = r.table(data, "daveml")
+    r.check_keys(d, "daveml.", {"aero", "propulsion"})
+    if not d:
+        raise r.fail("daveml", "expected [daveml.aero] and/or [daveml.propulsion]")
+    base = _daveml_base(r.path)
+    files = tuple(_read_daveml_file(r, d[role], role, base, axes, controls, geometry)
+                  for role in ("aero", "propulsion") if role in d)
+    try:
+        tape = compile_tape([TapePart(f.model, [i.name for i in f.inputs], [o[1] for o in f.outputs],
+                                      [i.scale for i in f.inputs]) for f in files])
+    except TapeError as exc:
+        raise r.fail("daveml", f"cannot compile the DAVE-ML models: {exc}") from None
+    return DaveML(files, tape)
+
+
 _ENVELOPE_KIND = {"alpha_min": "angle", "alpha_max": "angle", "beta_max": "angle", "V_min": "speed",
                   "V_max": "speed", "altitude_min": "length", "altitude_max": "length"}
 
@@ -720,6 +965,7 @@ def aircraft_from_dict(data: dict, path: str = "<dict>") -> Aircraft:
         raise r.fail("aero.CD.polar", "a drag polar needs stability or wind axes (CL and CD)")
     engines = _read_engines(r, data, controls)
     sensors = _read_sensors(r, data)
+    daveml = _read_daveml(r, data, axes, controls, {"S": S, "b": b, "cbar": cbar})
     env_t = r.table(data, "envelope", required=False)
     r.check_keys(env_t, "envelope.", set(_ENVELOPE_KIND))
     envelope = {k: r.quantity(env_t, k, (_ENVELOPE_KIND[k],), f"envelope.{k}") for k in env_t}
@@ -756,6 +1002,7 @@ def aircraft_from_dict(data: dict, path: str = "<dict>") -> Aircraft:
         envelope=envelope,
         reference=reference,
         quantities=r.quantities,
+        daveml=daveml,
     )
 
 

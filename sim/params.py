@@ -16,7 +16,7 @@ import numpy as np
 from . import dynamics as dyn
 from .atmosphere import RHO_SL_SLUG_FT3
 from .earth import PLANETS, Planet, PlanetError
-from .model import Aircraft
+from .model import DAVEML_THRUST, Aircraft
 from .units import G0_FT_S2
 
 #: planet names an :class:`Environment` accepts
@@ -136,6 +136,10 @@ _SIGNAL_OUTPUT = {"V": dyn.Y_V, "alpha": dyn.Y_ALPHA, "beta": dyn.Y_BETA, "p": d
                   "gamma": dyn.Y_GAMMA, "h": dyn.Y_H, "nz": dyn.Y_NZ, "ay": dyn.Y_AY,
                   "qbar": dyn.Y_QBAR, "mach": dyn.Y_MACH}
 _COEF_ROW = {"CD": 0, "CX": 0, "CY": 1, "CL": 2, "CZ": 2, "Cl": 3, "Cm": 4, "Cn": 5}
+#: kernel outputs a DAVE-ML input may read (they are computed before the program runs)
+_PROGRAM_SIGNAL = {"V": dyn.Y_V, "alpha": dyn.Y_ALPHA, "beta": dyn.Y_BETA, "p": dyn.Y_P, "q": dyn.Y_Q,
+                   "r": dyn.Y_R, "p_e": dyn.Y_PE, "q_e": dyn.Y_QE, "r_e": dyn.Y_RE, "h": dyn.Y_H,
+                   "mach": dyn.Y_MACH, "qbar": dyn.Y_QBAR}
 _AXES_CODE = {"stability": 0, "wind": 1, "body": 2}
 
 
@@ -148,7 +152,8 @@ class Params:
     aircraft : Aircraft
     env : Environment
     arrays : tuple of numpy.ndarray
-        ``(pf, terms, tabi, tabf, act, eng, sen)``, the kernel's arguments.
+        ``(pf, terms, tabi, tabf, act, eng, sen, prg)``, the kernel's arguments (``prg``: the
+        DAVE-ML program, int64, empty without one; its numbers follow the tables' in ``tabf``).
     states, inputs, outputs : tuple of Signal
         The signal tables; vector indices follow their order.
     """
@@ -250,6 +255,27 @@ def _pack_tables(ac: Aircraft, var_index) -> tuple[np.ndarray, np.ndarray]:
     tabi = np.array(rows, dtype=np.int64).reshape(-1, 10)
     tabf = np.array(flat if flat else [0.0], dtype=np.float64)
     return tabi, tabf
+
+
+def _pack_program(ac: Aircraft, tabf: np.ndarray, ctrl_names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The DAVE-ML program (int64) bound to the kernel, and ``tabf`` with its numbers appended."""
+    if ac.daveml is None:
+        return np.zeros(0, dtype=np.int64), tabf
+    tape = ac.daveml.tape
+    if tape.n_registers > dyn.N_TAPE_REGISTERS:
+        raise ValueError(f"{ac.path}: the DAVE-ML program needs {tape.n_registers} registers; the "
+                         f"kernel's scratch holds {dyn.N_TAPE_REGISTERS} (flightsim.dynamics."
+                         "N_TAPE_REGISTERS)")
+    sources, dests = [], []
+    for f in ac.daveml.files:
+        for i in f.inputs:
+            sources.append(_PROGRAM_SIGNAL[i.signal] if i.signal in _PROGRAM_SIGNAL
+                           else dyn.NY_BASE + ctrl_names.index(i.signal))
+        for dest, _ in f.outputs:
+            dests.append(dyn.D_COEF + _COEF_ROW[dest] if f.role == "aero"
+                         else dyn.D_THRUST + DAVEML_THRUST.index(dest))
+    prg = tape.bound(sources, dests, tabf.size)
+    return prg, np.concatenate([tabf, tape.data])
 
 
 def build(aircraft: Aircraft, env: Environment | None = None, *,
@@ -369,6 +395,7 @@ def build(aircraft: Aircraft, env: Environment | None = None, *,
                 terms.append((row, var_index(var), val))
     terms_arr = np.array(terms, dtype=np.float64).reshape(-1, 3)
     tabi, tabf = _pack_tables(ac, var_index)
+    prg, tabf = _pack_program(ac, tabf, ctrl_names)
 
     pf[dyn.P_MASS] = ac.mass
     pf[dyn.P_S] = ac.S
@@ -399,7 +426,7 @@ def build(aircraft: Aircraft, env: Environment | None = None, *,
     pf[dyn.P_NEED_ANGLES] = float(any(se.signal in angle_signals for se in ac.sensors.values()))
     pf[dyn.P_G0] = G0_FT_S2
     pf[dyn.P_RHO_SL] = RHO_SL_SLUG_FT3
-    arrays = (pf, terms_arr, tabi, tabf, act, eng, sen)
+    arrays = (pf, terms_arr, tabi, tabf, act, eng, sen, prg)
     return Params(aircraft=ac, env=env, arrays=arrays, states=tuple(states), inputs=inputs,
                   outputs=tuple(outputs))
 

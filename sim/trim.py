@@ -328,7 +328,7 @@ def internal_states(params: Params, c: dict, base: np.ndarray, U: np.ndarray,
     X[:, dyn.X_RATE] = c["p"]
     X[:, dyn.X_RATE + 1] = c["q"]
     X[:, dyn.X_RATE + 2] = c["r"]
-    _, _, _, _, act, eng, _ = params.arrays
+    _, _, _, _, act, eng, _, _ = params.arrays
     aux = aux or {}
     for i in range(params.nu):
         if act[i, dyn.A_TYPE] > 0:
