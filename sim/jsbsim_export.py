@@ -766,6 +766,10 @@ def aircraft_document(aircraft: Aircraft, name: str, *, flat_planet: bool = True
     if not (planet_radius_ft > 0 and math.isfinite(planet_radius_ft)):
         raise JSBSimExportError(f"planet_radius_ft: expected a positive radius in ft, got {planet_radius_ft}")
     ac = aircraft
+    if ac.daveml is not None:  # its coefficients and thrust are DAVE-ML programs, not build-up terms
+        raise JSBSimExportError(f"{ac.path}: the aircraft takes its aerodynamics or thrust from DAVE-ML "
+                                "files ([daveml]); the JSBSim export writes only the [aero] build-up "
+                                "and [[engines]]")
     cprops = control_properties(ac)
     root = _el("fdm_config", name=name, version="2.0", release="ALPHA")
     hdr = _el("fileheader")
