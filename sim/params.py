@@ -15,6 +15,7 @@ import numpy as np
 
 from . import dynamics as dyn
 from .atmosphere import RHO_SL_SLUG_FT3
+from .daveml_tape import H_NREG
 from .earth import PLANETS, Planet, PlanetError
 from .model import DAVEML_THRUST, Aircraft
 from .units import G0_FT_S2
@@ -187,6 +188,12 @@ class Params:
     def ny(self) -> int:
         """Number of outputs."""
         return len(self.outputs)
+
+    @property
+    def scratch_size(self) -> int:
+        """Entries of kernel scratch ``cw`` this model needs (at most :data:`dynamics.N_SCRATCH`)."""
+        prg = self.arrays[7]
+        return dyn.N_COEF_SCRATCH + (int(prg[H_NREG]) if prg.size else 0)
 
     @property
     def state_names(self) -> list[str]:
@@ -452,7 +459,7 @@ def evaluate(t: float, x: np.ndarray, u: np.ndarray, params: Params) -> tuple[np
     u = np.asarray(u, dtype=dtype)
     xdot = np.zeros(params.nx, dtype=dtype)
     y = np.zeros(params.ny, dtype=dtype)
-    cw = np.zeros(dyn.N_SCRATCH, dtype=dtype)
+    cw = np.zeros(params.scratch_size, dtype=dtype)
     dyn.evaluate(float(t), x, u, *params.arrays, xdot, y, cw)
     return xdot, y
 

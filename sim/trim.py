@@ -271,7 +271,7 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
     n = X.shape[0]
     XD = np.zeros((n, params.nx), dtype=dtype)
     Y = np.zeros((n, params.ny), dtype=dtype)
-    CW = np.zeros((n, dyn.N_SCRATCH), dtype=dtype)
+    CW = np.zeros((n, params.scratch_size), dtype=dtype)
     arrays = params.arrays
     kernel = dyn.evaluate
     for k in range(n):
