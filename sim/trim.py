@@ -271,7 +271,7 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
     n = X.shape[0]
     XD = np.zeros((n, params.nx), dtype=dtype)
     Y = np.zeros((n, params.ny), dtype=dtype)
-    CW = np.zeros((n, dyn.N_SCRATCH), dtype=dtype)
+    CW = np.zeros((n, params.scratch_size), dtype=dtype)
     arrays = params.arrays
     kernel = dyn.evaluate
     for k in range(n):
@@ -328,7 +328,7 @@ def internal_states(params: Params, c: dict, base: np.ndarray, U: np.ndarray,
     X[:, dyn.X_RATE] = c["p"]
     X[:, dyn.X_RATE + 1] = c["q"]
     X[:, dyn.X_RATE + 2] = c["r"]
-    _, _, _, _, act, eng, _ = params.arrays
+    _, _, _, _, act, eng, _, _ = params.arrays
     aux = aux or {}
     for i in range(params.nu):
         if act[i, dyn.A_TYPE] > 0:
