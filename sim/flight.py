@@ -511,6 +511,82 @@ def _sampled(sys: ct.StateSpace, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return E[:n, :n], E[:n, n:]
 
 
+@numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
+def _linear_loop(P, G, Cm, Dm, LA, LB, LC, LD, R, NZ, eidx, spf, n, Xl, Ul, xp, xpn, u, m, w, e, xc, xcn):
+    """The linear prediction of a discrete linear law on the sampled plant, compiled.
+
+    The same arithmetic as the frame loop of :func:`predict_linear` with the law's
+    ``update`` (``e = C xc + D w``, ``xc <- A xc + B w``, ``w = [commands; measurements]``).
+    """
+    nxp = xp.shape[0]
+    nup = u.shape[0]
+    nr = R.shape[1]
+    nm = m.shape[0]
+    ne = e.shape[0]
+    nc = xc.shape[0]
+    nw = nr + nm
+    k = 0
+    f = 0
+    while k < n:
+        for i in range(nm):
+            s1 = 0.0
+            for j in range(nxp):
+                s1 += Cm[i, j] * xp[j]
+            s2 = 0.0
+            for j in range(nup):
+                s2 += Dm[i, j] * u[j]
+            m[i] = s1 + s2 + NZ[f, i]
+        for j in range(nr):
+            w[j] = R[f, j]
+        for j in range(nm):
+            w[nr + j] = m[j]
+        for i in range(ne):
+            s1 = 0.0
+            for j in range(nc):
+                s1 += LC[i, j] * xc[j]
+            s2 = 0.0
+            for j in range(nw):
+                s2 += LD[i, j] * w[j]
+            e[i] = s1 + s2
+        for i in range(nc):
+            s1 = 0.0
+            for j in range(nc):
+                s1 += LA[i, j] * xc[j]
+            s2 = 0.0
+            for j in range(nw):
+                s2 += LB[i, j] * w[j]
+            xcn[i] = s1 + s2
+        for i in range(nc):
+            xc[i] = xcn[i]
+        for j in range(nup):
+            u[j] = 0.0
+        for i in range(ne):
+            u[eidx[i]] = e[i]
+        steps = min(spf, n - k)
+        for q in range(steps + 1):
+            for i in range(nxp):
+                s1 = 0.0
+                for j in range(nxp):
+                    s1 += P[q, i, j] * xp[j]
+                s2 = 0.0
+                for j in range(nup):
+                    s2 += G[q, i, j] * u[j]
+                xpn[i] = s1 + s2
+            if q < steps:
+                for i in range(nxp):
+                    Xl[k + q, i] = xpn[i]
+                for j in range(nup):
+                    Ul[k + q, j] = u[j]
+        for i in range(nxp):
+            xp[i] = xpn[i]
+        k += steps
+        f += 1
+    for i in range(nxp):
+        Xl[n, i] = xp[i]
+    for j in range(nup):
+        Ul[n, j] = u[j]
+
+
 def predict_linear(linear, autopilot: Autopilot, op: OperatingPoint, R: np.ndarray,
                    NZ: np.ndarray, dt: float, spf: int, n: int, t0: float = 0.0) -> LinearPrediction:
     """Fly ``autopilot`` on a linear plant: the linear prediction of a flight.
@@ -577,6 +653,16 @@ def predict_linear(linear, autopilot: Autopilot, op: OperatingPoint, R: np.ndarr
     xp = np.zeros(nxp)
     u = np.zeros(nup)
     autopilot.reset(op)
+    law = autopilot.discrete_law()
+    if law is not None:  # a linear law: the frame loop below, compiled (a Python call per frame otherwise)
+        nm, ne, nc = len(autopilot.measurements), len(autopilot.effectors), law.nstates
+        _linear_loop(P, G, np.ascontiguousarray(Cm), np.ascontiguousarray(Dm), law.A, law.B, law.C, law.D,
+                     np.ascontiguousarray(R, dtype=float), np.ascontiguousarray(NZ, dtype=float),
+                     np.array(eidx, dtype=np.int64), spf, n, Xl, Ul, xp, np.empty(nxp), u, np.empty(nm),
+                     np.empty(R.shape[1] + nm), np.empty(ne), np.zeros(nc), np.empty(nc))
+        Yl = Xl @ C.T + Ul @ D.T
+        return LinearPrediction(t=t0 + dt * np.arange(n + 1), outputs=tuple(outs), states=tuple(sts),
+                                inputs=tuple(ins), Y=Yl, X=Xl, U=Ul)
     k = 0
     f = 0
     while k < n:

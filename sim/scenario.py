@@ -437,8 +437,6 @@ class Scenario:
     def execute(self, options: RunOptions) -> ScenarioResult:
         """:meth:`run`, timed, then the recording written; an exception becomes the result's error."""
         t0 = time.monotonic()
-        if options.records:  # Rerun's import (~0.5 s) overlaps the design and the flights
-            _preload("flightsim.recording", "rerun", "rerun.blueprint")
         try:
             from .cli_plant import select_plant
 
@@ -475,20 +473,6 @@ class Scenario:
         except ScenarioError as exc:
             print(f"{self.name}: error: {exc}", file=sys.stderr)
             return 2
-
-
-def _preload(*modules: str) -> None:
-    """Import modules on a thread of their own (a later import in this thread waits for it)."""
-    import threading
-
-    def load() -> None:
-        for m in modules:
-            try:
-                importlib.import_module(m)
-            except ImportError:  # the importing thread reports it when it needs the module
-                return
-
-    threading.Thread(target=load, name="flightsim-preload", daemon=True).start()
 
 
 # ------------------------------------------------------------------------------ discovery

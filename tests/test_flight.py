@@ -408,3 +408,24 @@ def test_profiles_bad_input(tmp_path):
         as_profile("1")
     with pytest.raises(ProfileError, match="cannot read"):
         tables_from_csv(tmp_path / "missing.csv")
+
+
+def test_compiled_linear_prediction_equals_the_frame_loop(x15, body_design):
+    """A law with matrices predicts in the compiled loop; hiding them gives the per-frame Python loop."""
+    params, tp = x15
+    ap, plant = body_design
+
+    class Hidden(LinearAutopilot):
+        def discrete_law(self):
+            return None
+
+    twin = Hidden(ap.continuous if ap.continuous is not None else ap.law, rate_hz=ap.rate_hz,
+                  method="zoh")
+    cmds = {"phi": Step(2 * DEG, 0.3), "beta": Doublet(0.5 * DEG, 1.0, 0.5)}
+    a = fly(params, tp, ap, cmds, 3.0, linear=plant, noise={"phi": 1e-4}, seed=3)
+    b = fly(params, tp, twin, cmds, 3.0, linear=plant, noise={"phi": 1e-4}, seed=3)
+    assert b.meta["path"] == "python" and a.meta["path"] == "compiled"
+    scale = np.max(np.abs(b.linear.Y))
+    assert scale > 1e-3
+    np.testing.assert_allclose(a.linear.Y, b.linear.Y, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(a.linear.U, b.linear.U, rtol=0, atol=1e-12 * np.max(np.abs(b.linear.U)))
