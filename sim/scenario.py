@@ -21,18 +21,13 @@ import json
 import math
 import os
 import pkgutil
-import shutil
-import subprocess
 import sys
-import tempfile
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import escape, quoteattr
-
-import numpy as np
 
 #: the package whose modules are the scenarios
 PACKAGE = "flightsim.scenarios"
@@ -435,8 +430,28 @@ class Scenario:
         return self._runner(*args, **kwargs)
 
     def execute(self, options: RunOptions) -> ScenarioResult:
-        """:meth:`run`, timed, then the recording written; an exception becomes the result's error."""
+        """:meth:`run`, timed, then the recording written; an exception becomes the result's error.
+
+        A recording to a file only is written by a second process started now, which imports
+        Rerun while this one flies (:class:`flightsim.scenario_recording.RecordingProcess`).
+        """
         t0 = time.monotonic()
+        process = None
+        in_process = os.environ.get("FLIGHTSIM_RECORD_IN_PROCESS") == "1"
+        if options.rrd is not None and not options.live and not in_process:
+            try:
+                from .scenario_recording import RecordingProcess
+
+                process = RecordingProcess()
+            except (OSError, RuntimeError, ImportError):
+                process = None  # written here instead
+        try:
+            return self._execute(options, t0, process)
+        finally:
+            if process is not None:
+                process.close()
+
+    def _execute(self, options: RunOptions, t0: float, process) -> ScenarioResult:
         try:
             from .cli_plant import select_plant
 
@@ -456,7 +471,9 @@ class Scenario:
         result.elapsed_s = time.monotonic() - t0
         if options.records and result.record and result.error is None:
             try:
-                result.recording = [str(p) for p in write_recording(result, options)]
+                from .scenario_recording import write_recording as write
+
+                result.recording = [str(p) for p in write(result, options, process)]
             except Exception as exc:  # a recording failure must not hide the flight's verdict
                 result.notes.append(f"recording not written: {type(exc).__name__}: {exc}")
         options.progress.done()
@@ -689,175 +706,19 @@ def junit_xml(results: Iterable[ScenarioResult], suite: str = "flightsim.validat
 
 
 # ------------------------------------------------------------------------------ recording
-def _channel_series(rf: RecordedFlight, name: str):
-    f = rf.flight
-    j = f.commands.index(name) if name in f.commands else None
-    cmd = f.command_values[:, j] if j is not None else None
-    y = f.response(name)
-    if rf.baseline is not None:
-        y = y - rf.baseline.response(name)
-    lin = None
-    if f.linear is not None:
-        for cand in (name, f.signals.get(name, name)):
-            try:
-                lin = f.linear_response(cand)
-                break
-            except KeyError:
-                continue
-    return cmd, y, lin
+def write_recording(result: ScenarioResult, options: RunOptions) -> list[Path]:
+    """Record ``result.record`` into ``options.rrd`` (and a viewer); see
+    :func:`flightsim.scenario_recording.write_recording`."""
+    from .scenario_recording import write_recording as write
 
-
-def _decimation(t: np.ndarray, max_hz: float) -> int:
-    if t.size < 2:
-        return 1
-    dt = float(t[1] - t[0])
-    return max(1, int(math.floor(1.0 / (dt * max_hz) + 1e-9)))
-
-
-def _record_one(rf: RecordedFlight, path: Path | None, spawn: bool, connect: str | None,
-                name: str, properties: Mapping[str, Any], summary: str,
-                max_hz: float = RECORDING_MAX_HZ):
-    """Start recording one flight on a recorder thread of its own; returns the recorder (to close)."""
-    from .simulate import FlightLog
-    from .streaming import BackgroundRecorder
-
-    f = rf.flight
-    log = f.log
-    params = log.params
-    k = _decimation(log.t, max_hz)
-    rows = np.unique(np.r_[np.arange(0, len(log.t), k), len(log.t) - 1])
-    rlog = FlightLog(t=log.t[rows], X=log.X[rows], Y=log.Y[rows], U=log.U[rows], params=params,
-                     status=log.status, meta=dict(log.meta))
-    si = params._sidx
-    ned = rlog.X[:, [si["north"], si["east"], si["down"]]]
-    props = {"kind": "scenario", "dt": float(log.meta.get("dt", 0.0)),
-             "recorded_every_n_steps": k, "x0": log.X[0], "u0": log.U[0], "flight": rf.label}
-    props.update(properties)
-    rec = BackgroundRecorder(path, spawn=spawn, connect=connect, name=name)
-    try:
-        rec.begin(params, channels=dict(rf.channels), properties=props, summary=summary,
-                  path_ned=ned - ned[0])
-        rec.log_flight_log(rlog)
-        for ch in rf.channels:
-            cmd, y, lin = _channel_series(rf, ch)
-            rec.log_channel(ch, rlog.t, command=None if cmd is None else cmd[rows], nonlinear=y[rows],
-                            linear=None if lin is None else lin[rows])
-        rec.status = log.status
-    except BaseException as exc:
-        rec.close(f"stopped by {type(exc).__name__}: {exc}")
-        raise
-    return rec
-
-
-def _viewer_up() -> bool:
-    from .recording import DEFAULT_GRPC_URL, viewer_listening
-
-    return viewer_listening(DEFAULT_GRPC_URL, 0.2)
-
-
-def rerun_command() -> list[str] | None:
-    """How to run the Rerun command-line tool: its binary in the ``rerun_cli`` package when there
-    is one (0.2 s to start), else ``python -m rerun`` (about 1 s: Python and the SDK's import),
-    else a ``rerun`` on the PATH; None when there is none."""
-    spec = importlib.util.find_spec("rerun_cli")
-    if spec is not None and spec.origin:
-        exe = Path(spec.origin).parent / ("rerun.exe" if sys.platform == "win32" else "rerun")
-        if exe.is_file() and os.access(exe, os.X_OK):
-            return [str(exe)]
-    if importlib.util.find_spec("rerun") is not None:
-        return [sys.executable, "-m", "rerun"]
-    found = shutil.which("rerun")
-    return [found] if found else None
+    return write(result, options)
 
 
 def merge_recordings(files: Sequence[Path], target: Path) -> bool:
-    """Merge ``.rrd`` files (one recording each) into one file with ``rerun rrd merge``.
+    """Merge ``.rrd`` files into one (:func:`flightsim.scenario_recording.merge_recordings`)."""
+    from .scenario_recording import merge_recordings as merge
 
-    Rerun files cannot simply be concatenated (each ends with a footer that indexes it).
-    Returns False when the ``rerun`` tool is not available or fails (the files are then
-    left as they are).
-    """
-    cmd = rerun_command()
-    if cmd is None:
-        return False
-    try:
-        proc = subprocess.run([*cmd, "rrd", "merge", *map(str, files), "-o", str(target)],
-                              capture_output=True, text=True, timeout=300)
-    except (OSError, subprocess.SubprocessError):
-        return False
-    return proc.returncode == 0 and target.is_file()
-
-
-def write_recording(result: ScenarioResult, options: RunOptions) -> list[Path]:
-    """Record ``result.record``: one Rerun recording per flight, merged into ``options.rrd``.
-
-    Each flight is its own recording (its blueprint, its timeline from 0) named
-    ``"<scenario>: <label>"``; the file holds them all (``rerun rrd merge``).
-    When merging is not possible, the flights stay in separate files named
-    ``<stem>-<n>.rrd`` beside the target. Streams to a viewer too when
-    ``options.spawn`` / ``options.connect`` ask.
-
-    Returns
-    -------
-    list of Path
-        The files written.
-    """
-    entries = result.record
-    summary = result.markdown()
-    from .replay import scenario_replay_properties
-
-    base_props = {"scenario": result.name, "command": f"flightsim fly {result.name}",
-                  "passed": result.passed,
-                  **scenario_replay_properties(result.name, options.quick,
-                                                 {**options.extra, "plant": options.plant})}
-    written: list[Path] = []
-    target = options.rrd
-    tmpdir = Path(tempfile.mkdtemp(prefix="flightsim-rrd-")) if target is not None else None
-    try:
-        files = []
-        recorders = []
-        # the live flights started the viewer (options.live): these join it, or start it if none did
-        spawn_first = options.spawn and not _viewer_up()
-        try:  # the flights are recorded side by side, each on its own thread (Rerun's waits overlap)
-            for k, rf in enumerate(entries):
-                path = None if tmpdir is None else tmpdir / f"{k:02d}.rrd"
-                spawn = spawn_first and k == 0
-                connect = options.connect if options.connect is not None else (
-                    "default" if options.spawn and not spawn else None)
-                if path is None and connect is None and not spawn:
-                    continue
-                recorders.append(_record_one(rf, path, spawn, connect, f"{result.name}: {rf.label}",
-                                             base_props, summary))
-                if spawn:  # the later ones connect once it listens
-                    recorders[-1].wait()
-                if path is not None:
-                    files.append(path)
-        finally:
-            errors = []
-            for rec in recorders:
-                try:
-                    rec.close()
-                except Exception as exc:  # close them all, then report the first failure
-                    errors.append(exc)
-            if errors:
-                raise errors[0]
-        if target is None or not files:
-            return written
-        target.parent.mkdir(parents=True, exist_ok=True)
-        if len(files) == 1:
-            shutil.move(str(files[0]), target)
-            return [target]
-        if merge_recordings(files, target):
-            return [target]
-        for k, p in enumerate(files):
-            dst = target.with_name(f"{target.stem}-{k + 1}{target.suffix}")
-            shutil.move(str(p), dst)
-            written.append(dst)
-        result.notes.append("rerun rrd merge unavailable: one recording file per flight")
-        return written
-    finally:
-        if tmpdir is not None:
-            shutil.rmtree(tmpdir, ignore_errors=True)
+    return merge(files, target)
 
 
 # ------------------------------------------------------------------------------ validation
