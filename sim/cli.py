@@ -13,6 +13,7 @@ import json
 import math
 import os
 import sys
+from pathlib import Path
 
 from . import __version__
 
@@ -79,6 +80,13 @@ def _cmd_aircraft_show(args) -> int:
         print(f"  engine {e.name}: {e.thrust_per_throttle:.6g} lbf per throttle, lag {e.time_constant} s")
     for s in ac.sensors.values():
         print(f"  sensor {s.name}: {s.signal}, lag {s.time_constant} s")
+    if ac.daveml is not None:
+        for f in ac.daveml.files:
+            ins = ", ".join(f"{i.name}<-{i.signal} [{i.unit}]" for i in f.inputs)
+            outs = ", ".join(f"{d}<-{v}" for d, v in f.outputs)
+            print(f"  DAVE-ML {f.role}: {Path(f.file).name} ({f.source})")
+            print(f"    inputs {ins}")
+            print(f"    outputs {outs}")
     print(f"  states ({p.nx}): {', '.join(p.state_names)}")
     assumed = sum(1 for q in ac.quantities.values() if q.source.startswith("assumed"))
     print(f"  quantities: {len(ac.quantities)} ({assumed} assumed)")

@@ -2,23 +2,25 @@
 
 Three flights, each flown with and without its recording (a ``.rrd`` file in
 a temporary folder: open the sinks and blueprint, send every chunk, write the
-properties, flush and close), the best of ``--repeats`` runs of each:
+properties, flush and close), medians of ``--repeats`` interleaved runs:
 
 * ``fly``: the X-15 at its reference condition under a lateral LQI law
   (designed on its exact linearization), a roll step and a sideslip step,
   flown on the compiled path with the linear prediction beside it, as a
-  closed-loop command does; recorded with ``Recorder.log_closed_loop``;
+  closed-loop command does; recorded after the flight (``Recorder.log_closed_loop``)
+  and streamed from a recorder thread while it flies (``flightsim.streaming``);
 * ``fly_python``: the same flight through the Python-plugin path;
 * ``simulate``: the F-86 open loop from its reference state (``flightsim simulate``'s
   flight, recorded with ``record_simulation``).
 
-The recording of each is timed in the same process after a warm-up, so
-Rerun's import (about half a second, once per process) is not in the
-figure; ``--cli`` also times whole commands (``flightsim simulate`` and
-``flightsim fly f86-glidepath-airspeed --quick``) with and without their
-recording, where the import is.
+These are timed in one process after a warm-up, so Rerun's import (about half a
+second, once per process) is not in them. ``--cli`` times whole commands with
+``--no-rrd`` and with ``--rrd``: ``flightsim simulate``, ``flightsim fly
+f86-glidepath-airspeed --quick`` and the README's main job ``flightsim fly
+x15-lateral-decoupling``, where a second process imports Rerun and writes the
+recording (``flightsim.scenario_recording``).
 
-Usage: python tools/bench_recording.py [--quick] [--json] [--repeats N] [--seconds S] [--cli]
+Usage: python tools/bench_recording.py [--quick] [--json] [--repeats N] [--seconds S] [--chunk S] [--cli]
 """
 
 from __future__ import annotations
@@ -158,6 +160,7 @@ def measure(seconds: float, repeats: int, chunk_s: float) -> dict:
 CLI_COMMANDS = {
     "simulate": ["simulate", "f86", "--no-trim", "--duration", "{seconds}"],
     "fly": ["fly", "f86-glidepath-airspeed", "--quick"],
+    "main job": ["fly", "x15-lateral-decoupling"],
 }
 
 
@@ -172,10 +175,10 @@ def measure_cli(seconds: float, repeats: int) -> dict:
                 subprocess.run(base + extra, cwd=tmp, check=False, capture_output=True)
 
             run(["--no-rrd"])
-            t_without = best(lambda run=run: run(["--no-rrd"]), repeats)
-            t_with = best(lambda run=run: run(["--rrd", "f.rrd"]), repeats)
-            out[key] = {"command": " ".join(["flightsim"] + base[3:]), "without_s": t_without,
-                        "with_s": t_with, "overhead_percent": 100.0 * (t_with / t_without - 1.0)}
+            m = medians({"without": lambda run=run: run(["--no-rrd"]),
+                         "with": lambda run=run: run(["--rrd", "f.rrd"])}, repeats)
+            out[key] = {"command": " ".join(["flightsim"] + base[3:]), "without_s": m["without"],
+                        "with_s": m["with"], "overhead_percent": 100.0 * (m["with"] / m["without"] - 1.0)}
     return out
 
 
@@ -197,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     res = {"seconds": seconds, "repeats": repeats, "chunk_s": chunk,
            "flights": measure(seconds, repeats, chunk)}
     if a.cli:
-        res["cli"] = measure_cli(seconds, max(3, repeats // 3))
+        res["cli"] = measure_cli(seconds, max(3, min(7, repeats // 2)))
     if a.json:
         print(json.dumps(res, indent=2))
         return 0
@@ -212,8 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  after: recorded once the flight is over; streamed: recorded from a thread while it flies "
           f"({chunk:g} s chunks), until the file is closed")
     for c in res.get("cli", {}).values():
-        print(f"  {c['command']} (whole command): {c['without_s']:.3f} s without, {c['with_s']:.3f} s "
-              f"with a recording ({c['overhead_percent']:+.1f}%, Rerun's import included)")
+        print(f"  {c['command']} (whole command, medians): {c['without_s']:.3f} s without, "
+              f"{c['with_s']:.3f} s with a recording ({c['overhead_percent']:+.1f}%)")
     return 0
 
 
