@@ -97,6 +97,45 @@ def _measure(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw, mi
         m[j] = d + noise[j]
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _law_step(A, B, C, D, r, m, w, e, xc, xcn):
+    """One frame of a discrete linear law: ``w = [r; m]``, ``e = C xc + D w``, ``xc <- A xc + B w``.
+
+    Returns False when an output is not finite. The one place of this arithmetic: the
+    nonlinear flight and its linear prediction run the law through it alike.
+    """
+    nr = r.shape[0]
+    nm = m.shape[0]
+    nw = nr + nm
+    nc = xc.shape[0]
+    for j in range(nr):
+        w[j] = r[j]
+    for j in range(nm):
+        w[nr + j] = m[j]
+    ok = True
+    for i in range(e.shape[0]):
+        s1 = 0.0
+        for j in range(nc):
+            s1 += C[i, j] * xc[j]
+        s2 = 0.0
+        for j in range(nw):
+            s2 += D[i, j] * w[j]
+        e[i] = s1 + s2
+        if not np.isfinite(e[i]):
+            ok = False
+    for i in range(nc):
+        s1 = 0.0
+        for j in range(nc):
+            s1 += A[i, j] * xc[j]
+        s2 = 0.0
+        for j in range(nw):
+            s2 += B[i, j] * w[j]
+        xcn[i] = s1 + s2
+    for i in range(nc):
+        xc[i] = xcn[i]
+    return ok
+
+
 # nogil: a recorder thread sends the rows already flown while the next segment flies
 @numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
 def _closed_loop(t0, dt, spf, k0, k1, pf, terms, tabi, tabf, act, eng, sen, prg, env, A, B, C, D, xc,
@@ -110,11 +149,8 @@ def _closed_loop(t0, dt, spf, k0, k1, pf, terms, tabi, tabf, act, eng, sen, prg,
     ``(rows, status)``: ``rows == k1`` (``n + 1`` after the last) unless the flight stopped.
     """
     n = U.shape[0] - 1
-    nr = R.shape[1]
     nm = midx.shape[0]
     ne = eidx.shape[0]
-    nc = xc.shape[0]
-    nw = nr + nm
     nx = X.shape[1]
     cw = work[6]
     if k0 == 0:
@@ -129,31 +165,7 @@ def _closed_loop(t0, dt, spf, k0, k1, pf, terms, tabi, tabf, act, eng, sen, prg,
             f = k // spf
             _measure(t, X[k], u, pf, terms, tabi, tabf, act, eng, sen, prg, xd_s, y_s, cw, midx, mtrim,
                      mwrap, NZ[f], m)
-            for j in range(nr):
-                w[j] = R[f, j]
-            for j in range(nm):
-                w[nr + j] = m[j]
-            ok = True
-            for i in range(ne):
-                s1 = 0.0
-                for j in range(nc):
-                    s1 += C[i, j] * xc[j]
-                s2 = 0.0
-                for j in range(nw):
-                    s2 += D[i, j] * w[j]
-                e[i] = s1 + s2
-                if not np.isfinite(e[i]):
-                    ok = False
-            for i in range(nc):
-                s1 = 0.0
-                for j in range(nc):
-                    s1 += A[i, j] * xc[j]
-                s2 = 0.0
-                for j in range(nw):
-                    s2 += B[i, j] * w[j]
-                xcn[i] = s1 + s2
-            for i in range(nc):
-                xc[i] = xcn[i]
+            ok = _law_step(A, B, C, D, R[f], m, w, e, xc, xcn)
             if not ok:
                 uk = U[k]
                 if k > 0:
@@ -520,11 +532,8 @@ def _linear_loop(P, G, Cm, Dm, LA, LB, LC, LD, R, NZ, eidx, spf, n, Xl, Ul, xp, 
     """
     nxp = xp.shape[0]
     nup = u.shape[0]
-    nr = R.shape[1]
     nm = m.shape[0]
     ne = e.shape[0]
-    nc = xc.shape[0]
-    nw = nr + nm
     k = 0
     f = 0
     while k < n:
@@ -536,28 +545,7 @@ def _linear_loop(P, G, Cm, Dm, LA, LB, LC, LD, R, NZ, eidx, spf, n, Xl, Ul, xp, 
             for j in range(nup):
                 s2 += Dm[i, j] * u[j]
             m[i] = s1 + s2 + NZ[f, i]
-        for j in range(nr):
-            w[j] = R[f, j]
-        for j in range(nm):
-            w[nr + j] = m[j]
-        for i in range(ne):
-            s1 = 0.0
-            for j in range(nc):
-                s1 += LC[i, j] * xc[j]
-            s2 = 0.0
-            for j in range(nw):
-                s2 += LD[i, j] * w[j]
-            e[i] = s1 + s2
-        for i in range(nc):
-            s1 = 0.0
-            for j in range(nc):
-                s1 += LA[i, j] * xc[j]
-            s2 = 0.0
-            for j in range(nw):
-                s2 += LB[i, j] * w[j]
-            xcn[i] = s1 + s2
-        for i in range(nc):
-            xc[i] = xcn[i]
+        _law_step(LA, LB, LC, LD, R[f], m, w, e, xc, xcn)
         for j in range(nup):
             u[j] = 0.0
         for i in range(ne):

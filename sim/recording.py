@@ -734,12 +734,16 @@ class Recorder:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        elif issubclass(exc_type, KeyboardInterrupt):
-            self.close("interrupted (Ctrl-C)")
-        else:
-            self.close(f"stopped by {exc_type.__name__}: {exc}")
+        self.close(exit_status(exc_type, exc))
+
+
+def exit_status(exc_type, exc) -> str | None:
+    """The status a recording closes with when its ``with`` block ends (None: as it is)."""
+    if exc_type is None:
+        return None
+    if issubclass(exc_type, KeyboardInterrupt):
+        return "interrupted (Ctrl-C)"
+    return f"stopped by {exc_type.__name__}: {exc}"
 
 
 def closed_loop_channels(flight) -> dict[str, str]:

@@ -34,7 +34,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from .params import Params, build
-from .recording import Recorder, RecordingError
+from .recording import Recorder, RecordingError, exit_status
 
 __all__ = ["FILE_CHUNK_S", "LIVE_CHUNK_S", "PACED_CHUNK_S", "BackgroundRecorder", "FlightStream", "Pacer",
            "channels_of", "live_runner"]
@@ -160,12 +160,7 @@ class BackgroundRecorder:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        elif issubclass(exc_type, KeyboardInterrupt):
-            self.close("interrupted (Ctrl-C)")
-        else:
-            self.close(f"stopped by {exc_type.__name__}: {exc}")
+        self.close(exit_status(exc_type, exc))
 
 
 class Pacer:

@@ -44,3 +44,43 @@ def testbody():
     from flightsim.model import aircraft_from_dict
 
     return aircraft_from_dict(body_dict(), path="testbody.toml")
+
+
+def free_port() -> int:
+    """A TCP port nothing listens on (now)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def rerun_server(tmp_path):
+    """A Rerun server (the viewer's, headless) that saves what it receives: ``(url, saved_path)``."""
+    import shutil
+    import signal
+    import subprocess
+    import time
+
+    from flightsim.recording import viewer_listening
+
+    exe = shutil.which("rerun")
+    assert exe, "the rerun executable ships with rerun-sdk"
+    port = free_port()
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    saved = tmp_path / "received.rrd"
+    srv = subprocess.Popen([exe, "--port", str(port), "--save", str(saved)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 20.0
+        while not viewer_listening(url, 0.2):
+            assert time.monotonic() < deadline and srv.poll() is None, "the Rerun server did not start"
+            time.sleep(0.1)
+        yield url, saved
+    finally:
+        srv.send_signal(signal.SIGINT)
+        try:
+            srv.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            srv.kill()

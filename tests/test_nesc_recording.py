@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from conftest import free_port
 from flightsim import nesc
 from flightsim.cli import main
 from flightsim.nesc_recording import GROUPS, case_summary_markdown, group_of
@@ -68,10 +69,5 @@ def test_every_signal_has_a_tab():
 
 
 def test_recording_to_nothing_is_a_clear_error(capsys):
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    assert main(["nesc", "01", "--connect", f"rerun+http://127.0.0.1:{port}/proxy"]) == 2
+    assert main(["nesc", "01", "--connect", f"rerun+http://127.0.0.1:{free_port()}/proxy"]) == 2
     assert "no Rerun viewer is listening" in capsys.readouterr().err

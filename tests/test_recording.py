@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import free_port
 from flightsim.model import load_aircraft
 from flightsim.params import build
 from flightsim.recording import (
@@ -342,51 +343,22 @@ def test_matrix_markdown():
         matrix_markdown(np.eye(3), ["a", "b"], ["a", "b", "c"])
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def test_connect_streams_to_a_running_viewer(f86, tmp_path):
+def test_connect_streams_to_a_running_viewer(f86, rerun_server):
     """``--connect``: a Rerun server (the viewer's, run headless here) receives the whole flight."""
-    import shutil
-    import signal
-    import subprocess
     import time
 
-    from flightsim.recording import viewer_listening
-
-    exe = shutil.which("rerun")
-    assert exe, "the rerun executable ships with rerun-sdk"
-    port = _free_port()
-    url = f"rerun+http://127.0.0.1:{port}/proxy"
-    got = tmp_path / "received.rrd"
-    srv = subprocess.Popen([exe, "--port", str(port), "--save", str(got)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 20.0
-        while not viewer_listening(url, 0.2):
-            assert time.monotonic() < deadline and srv.poll() is None, "the Rerun server did not start"
-            time.sleep(0.1)
-        log = flight(f86)
-        record_flight_log(log, None, connect=url)  # returns once flushed to the server
-        while True:  # the server writes what it receives as it comes
-            try:
-                if open_recording(got).properties.get("status") == "completed":
-                    break
-            except RecordingError:
-                pass
-            assert time.monotonic() < deadline + 20.0, "the server did not get the recording"
-            time.sleep(0.2)
-    finally:
-        srv.send_signal(signal.SIGINT)
+    url, got = rerun_server
+    log = flight(f86)
+    record_flight_log(log, None, connect=url)  # returns once flushed to the server
+    deadline = time.monotonic() + 20.0
+    while True:  # the server writes what it receives as it comes
         try:
-            srv.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            srv.kill()
+            if open_recording(got).properties.get("status") == "completed":
+                break
+        except RecordingError:
+            pass
+        assert time.monotonic() < deadline, "the server did not get the recording"
+        time.sleep(0.2)
     r = open_recording(got)
     assert r.properties["status"] == "completed" and r.properties["rows"] == len(log)
     np.testing.assert_array_equal(r.series("/log/states")[1], log.X)
@@ -395,7 +367,7 @@ def test_connect_streams_to_a_running_viewer(f86, tmp_path):
 def test_connect_to_nothing_is_a_clear_error(f86):
     with pytest.raises(RecordingError, match="no Rerun viewer is listening"):
         record_flight_log(flight(f86, duration=0.1), None,
-                          connect=f"rerun+http://127.0.0.1:{_free_port()}/proxy")
+                          connect=f"rerun+http://127.0.0.1:{free_port()}/proxy")
 
 
 def test_recording_overhead_benchmark_runs(capsys):

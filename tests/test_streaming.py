@@ -10,9 +10,6 @@ headless) must receive the first rows of a flight before the flight ends.
 from __future__ import annotations
 
 import math
-import shutil
-import signal
-import subprocess
 import time
 
 import numpy as np
@@ -22,7 +19,7 @@ from flightsim.linearize import linearize
 from flightsim.model import load_aircraft
 from flightsim.params import build
 from flightsim.profiles import Step
-from flightsim.recording import Recorder, RecordingError, closed_loop_channels, viewer_listening
+from flightsim.recording import Recorder, RecordingError, closed_loop_channels
 from flightsim.replay import open_recording
 from flightsim.streaming import BackgroundRecorder, FlightStream, Pacer, channels_of
 from flightsim.trim import trim
@@ -183,89 +180,64 @@ def test_pacer_holds_real_time():
         Pacer(0.0)
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def test_a_viewer_sees_the_flight_while_it_flies(setup, tmp_path):
+def test_a_viewer_sees_the_flight_while_it_flies(setup, rerun_server):
     """A Rerun server (the viewer's, headless) holds the first rows before a paced flight ends."""
     params, _, ap, go = setup
-    exe = shutil.which("rerun")
-    assert exe, "the rerun executable ships with rerun-sdk"
-    port = _free_port()
-    url = f"rerun+http://127.0.0.1:{port}/proxy"
-    got = tmp_path / "received.rrd"
-    srv = subprocess.Popen([exe, "--port", str(port), "--save", str(got)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url, got = rerun_server
     seen_during = []
-    try:
-        deadline = time.monotonic() + 20.0
-        while not viewer_listening(url, 0.2):
-            assert time.monotonic() < deadline and srv.poll() is None, "the Rerun server did not start"
-            time.sleep(0.1)
-        rec = BackgroundRecorder(connect=url, chunk_seconds=0.25)
-        rec.begin(params, channels=channels_of(ap, params), properties={"kind": "test"})
-        stream = FlightStream(rec, pace=Pacer(1.0))
+    rec = BackgroundRecorder(connect=url, chunk_seconds=0.25)
+    rec.begin(params, channels=channels_of(ap, params), properties={"kind": "test"})
+    stream = FlightStream(rec, pace=Pacer(1.0))
 
-        def hook(f, k0, k1):
-            stream(f, k0, k1)
-            if 2.0 <= f.t[-1] < 2.3 and not seen_during:  # mid-flight: what has the viewer got?
-                rec.wait()
-                t_end = time.monotonic() + 5.0
-                while time.monotonic() < t_end:
-                    try:
-                        rows = open_recording(got).series("/log/states")[1].shape[0]
-                    except (RecordingError, KeyError):
-                        rows = 0
-                    if rows:
-                        seen_during.append(rows)
-                        break
-                    time.sleep(0.1)
+    def hook(f, k0, k1):
+        stream(f, k0, k1)
+        if 2.0 <= f.t[-1] < 2.3 and not seen_during:  # mid-flight: what has the viewer got?
+            rec.wait()
+            t_end = time.monotonic() + 5.0
+            while time.monotonic() < t_end:
+                try:
+                    rows = open_recording(got).series("/log/states")[1].shape[0]
+                except (RecordingError, KeyError):
+                    rows = 0
+                if rows:
+                    seen_during.append(rows)
+                    break
+                time.sleep(0.1)
 
-        with rec:
-            flight = go(duration=3.0, on_chunk=hook, chunk_s=0.25)
-    finally:
-        srv.send_signal(signal.SIGINT)
-        try:
-            srv.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            srv.kill()
+    with rec:
+        flight = go(duration=3.0, on_chunk=hook, chunk_s=0.25)
     assert seen_during and 0 < seen_during[0] < len(flight.t), seen_during
-    r = open_recording(got)
-    assert r.series("/log/states")[1].shape[0] == len(flight.t)
+    deadline = time.monotonic() + 20.0
+    while True:  # the server writes what it receives as it comes
+        try:
+            if open_recording(got).series("/log/states")[1].shape[0] == len(flight.t):
+                break
+        except (RecordingError, KeyError):
+            pass
+        assert time.monotonic() < deadline, "the server did not get the whole flight"
+        time.sleep(0.2)
 
 
-def test_a_scenario_with_a_viewer_streams_every_flight_live(tmp_path):
+def test_a_scenario_with_a_viewer_streams_every_flight_live(rerun_server):
     """``flightsim fly NAME --connect``: each flight goes to the viewer as it flies, then the record."""
     from flightsim.replay import open_recordings
     from flightsim.scenario import RunOptions, get
 
-    exe = shutil.which("rerun")
-    port = _free_port()
-    url = f"rerun+http://127.0.0.1:{port}/proxy"
-    got = tmp_path / "received.rrd"
-    srv = subprocess.Popen([exe, "--port", str(port), "--save", str(got)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 20.0
-        while not viewer_listening(url, 0.2):
-            assert time.monotonic() < deadline and srv.poll() is None, "the Rerun server did not start"
-            time.sleep(0.1)
-        result = get("f86-glidepath-airspeed").execute(RunOptions(quick=True, connect=url))
-        assert result.error is None and result.passed
-        time.sleep(1.0)  # the server writes what it receives as it comes
-    finally:
-        srv.send_signal(signal.SIGINT)
+    url, got = rerun_server
+    result = get("f86-glidepath-airspeed").execute(RunOptions(quick=True, connect=url))
+    assert result.error is None and result.passed
+    deadline = time.monotonic() + 20.0
+    while True:  # the server writes what it receives as it comes
         try:
-            srv.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            srv.kill()
-    recs = open_recordings(got)
-    kinds = [r.properties.get("kind") for r in recs]
+            recs = open_recordings(got)
+            kinds = [r.properties.get("kind") for r in recs]
+            if kinds.count("scenario") == len(result.record) and all(
+                    r.properties.get("status") == "completed" for r in recs):
+                break
+        except RecordingError:
+            pass
+        assert time.monotonic() < deadline, "the server did not get every recording"
+        time.sleep(0.2)
     live = [r for r in recs if r.properties.get("kind") == "live"]
-    assert len(live) >= len(result.record) and kinds.count("scenario") == len(result.record)
-    assert all(r.properties["status"] == "completed" and r.properties["rows"] > 0 for r in live)
+    assert len(live) >= len(result.record)
+    assert all(r.properties["rows"] > 0 for r in live)
