@@ -49,7 +49,7 @@ from __future__ import annotations
 import functools
 import heapq
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -384,6 +384,23 @@ class Tape:
         regs[self.input_registers] = v
         run_tape(self.code, self.data, regs)
         return regs[self.output_registers]
+
+    def evaluator(self) -> Callable[[Sequence[float]], tuple[float, ...]]:
+        """A fast float function ``f(input values) -> output values`` (the drop-in for
+        :meth:`flightsim.daveml.DaveMLModel.evaluator` where a Python caller evaluates a model
+        per step: about a fifth of its time on the F-16 tables)."""
+        regs = np.zeros(max(self.n_registers, 1))
+        ins, outs = self.input_registers, self.output_registers
+        code, data, n = self.code, self.data, len(self.inputs)
+
+        def f(values: Sequence[float]) -> tuple[float, ...]:
+            if len(values) != n:
+                raise TapeError(f"expected {n} input values ({', '.join(self.inputs)}), got {len(values)}")
+            regs[ins] = values
+            run_tape(code, data, regs)
+            return tuple(regs[outs].tolist())
+
+        return f
 
     def bound(self, input_bindings: Sequence[int], output_bindings: Sequence[int],
               data_base: int) -> np.ndarray:

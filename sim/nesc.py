@@ -20,14 +20,16 @@ The sphere and brick cases (1 to 10) are aircraft the compiled kernel expresses 
 RK4 of :func:`flightsim.simulate.simulate`.
 
 The F-16 (cases 11 to 16) is a DAVE-ML package (aerodynamics, propulsion, inertia, control
-laws) whose MathML the kernel's aerodynamic build-up cannot express. It flies on the *same*
-dynamics function through the kernel's external force/moment slot
-(``flightsim.dynamics.P_FEXT``): at every RK4 stage :func:`fly_external` evaluates the kernel
+laws). The cases fly it on the *same* dynamics function through the kernel's external
+force/moment slot (``flightsim.dynamics.P_FEXT``), with its control law evaluated at every RK
+stage as the package intends: at every RK4 stage :func:`fly_external` evaluates the kernel
 for the air data and attitude, hands them to an :class:`ExternalForceModel` (here
-:class:`F16Model`: control law, aero and thrust from the DAVE-ML evaluator, forces moved from
-the moment reference centre to the CG), writes the force and moment into the slot, and
-evaluates the kernel again for the state derivative. The integrator is a Python RK4 with the
-same tableau as the compiled one. :class:`DaveMLBrick` flies the brick the same way, which
+:class:`F16Model`: control law, aero and thrust from the DAVE-ML files, compiled to tapes by
+:mod:`flightsim.daveml_tape` where they compile, forces moved from the moment reference
+centre to the CG), writes the force and moment into the slot, and evaluates the kernel again
+for the state derivative. (The aircraft users fly, ``aircraft/f16.toml``, runs the same aero
+and thrust tapes inside the kernel; its forces equal :class:`F16Model`'s.) The integrator is a
+Python RK4 with the same tableau as the compiled one. :class:`DaveMLBrick` flies the brick the same way, which
 tests check against the compiled path.
 
 How the cases are set up (where the case file leaves a choice)
@@ -72,7 +74,7 @@ import math
 import re
 import time
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -623,6 +625,10 @@ class F16Model:
         ``(trimmedPilotControl_throttle, trimmedPilotControl_long)``.
     cross_track_course_deg : float, optional
         Integrate the cross-track distance (ft, + right) from this true course as ``aux[0]``.
+    tapes : bool
+        Evaluate the models compiled (:mod:`flightsim.daveml_tape`, the same arithmetic in
+        about a fifth of the time) where they compile; False: the DAVE-ML evaluator
+        throughout (the navigator law uses ``atan2``, which the tape lacks, and always is).
     """
 
     record_names = ("aero_Fx", "aero_Fy", "aero_Fz", "aero_L", "aero_M", "aero_N", "thrust",
@@ -630,7 +636,7 @@ class F16Model:
 
     def __init__(self, law: str = "control", commands: Callable | None = None,
                  trim: tuple[float, float] | None = None,
-                 cross_track_course_deg: float | None = None) -> None:
+                 cross_track_course_deg: float | None = None, tapes: bool = True) -> None:
         if law not in ("control", "gnc"):
             raise NescError(f"law {law!r}: expected 'control' or 'gnc'")
         self.law = law
@@ -657,17 +663,18 @@ class F16Model:
             aero_axes="body", terms={k: {} for k in ("CX", "CY", "CZ", "Cl", "Cm", "Cn")},
             tables=[], polar=None, engines=[], sensors={},
             envelope={"V_min": 100.0, "altitude_min": 0.0})
-        self._aero = aero.evaluator(
-            ["trueAirspeed", "angleOfAttack", "angleOfSideslip", "bodyAngularRate_Roll",
-             "bodyAngularRate_Pitch", "bodyAngularRate_Yaw", "elevatorDeflection",
-             "aileronDeflection", "rudderDeflection"],
+        self.tapes = tapes
+        self._aero = _fast_evaluator(
+            aero, ["trueAirspeed", "angleOfAttack", "angleOfSideslip", "bodyAngularRate_Roll",
+                   "bodyAngularRate_Pitch", "bodyAngularRate_Yaw", "elevatorDeflection",
+                   "aileronDeflection", "rudderDeflection"],
             ["aeroBodyForceCoefficient_X", "aeroBodyForceCoefficient_Y", "aeroBodyForceCoefficient_Z",
              "aeroBodyMomentCoefficient_Roll", "aeroBodyMomentCoefficient_Pitch",
-             "aeroBodyMomentCoefficient_Yaw"])
-        self._prop = prop.evaluator(["powerLeverAngle", "altitudeMSL", "mach"],
-                                    ["thrustBodyForce_X", "thrustBodyForce_Y", "thrustBodyForce_Z",
-                                     "thrustBodyMoment_Roll", "thrustBodyMoment_Pitch",
-                                     "thrustBodyMoment_Yaw"])
+             "aeroBodyMomentCoefficient_Yaw"], tapes)
+        self._prop = _fast_evaluator(prop, ["powerLeverAngle", "altitudeMSL", "mach"],
+                                     ["thrustBodyForce_X", "thrustBodyForce_Y", "thrustBodyForce_Z",
+                                      "thrustBodyMoment_Roll", "thrustBodyMoment_Pitch",
+                                      "thrustBodyMoment_Yaw"], tapes)
         self._ctrl_model = ctrl
         feedback = ["altitudeMsl", "equivalentAirspeed", "angleOfAttack", "angleOfSideslip",
                     "eulerAngle_Roll", "eulerAngle_Pitch", "eulerAngle_Yaw", "bodyAngularRate_Roll",
@@ -679,8 +686,8 @@ class F16Model:
                                                           "trimmedPilotControl_long",
                                                           "pilotControl_throttle", "pilotControl_long",
                                                           "pilotControl_lat", "pilotControl_yaw"]
-        self._ctrl = ctrl.evaluator(self._ctrl_inputs, ["elevatorDeflection", "aileronDeflection",
-                                                        "rudderDeflection", "powerLeverAngle"])
+        self._ctrl = _fast_evaluator(ctrl, self._ctrl_inputs, ["elevatorDeflection", "aileronDeflection",
+                                                               "rudderDeflection", "powerLeverAngle"], tapes)
         self.trim = trim if trim is not None else (
             float(ctrl.variables[ctrl.var_id("trimmedPilotControl_throttle")].initial_value),
             float(ctrl.variables[ctrl.var_id("trimmedPilotControl_long")].initial_value))
@@ -745,6 +752,18 @@ class F16Model:
             zd = np.array([ve * math.cos(c) - vn * math.sin(c)])
         keas = vt * math.sqrt(rho / RHO_SL_SLUG_FT3) / KT_TO_FT_S
         return u, fm, zd, (fx, fy, fz, ml, mm, mn, tx, el, ail, rdr, pla, keas)
+
+
+def _fast_evaluator(model: DaveMLModel, inputs: Sequence[str], outputs: Sequence[str], tapes: bool):
+    """``model.evaluator(inputs, outputs)``, compiled to a tape when ``tapes`` and it compiles."""
+    if tapes:
+        from .daveml_tape import TapeError, TapePart, compile_tape
+
+        try:
+            return compile_tape(TapePart(model, list(inputs), list(outputs))).evaluator()
+        except TapeError:
+            pass  # an element the tape does not have: the evaluator runs it
+    return model.evaluator(inputs, outputs)
 
 
 def _f16_initial_state(params: Params, ic: InitialCondition, theta: float) -> np.ndarray:

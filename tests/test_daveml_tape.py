@@ -301,3 +301,33 @@ def test_bad_requests_are_refused(synth):
     with pytest.raises(TapeError, match="expected 2 input values"):
         tape.run([1.0])
     assert isinstance(tape, Tape) and math.isfinite(tape.run([0.1, 0.2])[0])
+
+
+def test_f16_control_law_tape_equals_the_evaluator():
+    """The SAS/autopilot law (piecewise switches, gains) as a tape: the NESC F-16 cases fly it."""
+    from flightsim import nesc
+
+    fast, slow = nesc.F16Model("control", tapes=True), nesc.F16Model("control", tapes=False)
+    tape_fn = "Tape.evaluator.<locals>.f"
+    assert fast._ctrl.__qualname__ == tape_fn and slow._ctrl.__qualname__ != tape_fn
+    rng = np.random.default_rng(7)
+    n_in = len(fast._ctrl_inputs)
+    lo = {"altitudeMsl": (0, 40000), "equivalentAirspeed": (100, 500), "eulerAngle_Yaw": (-180, 180),
+          "eulerAngle_Roll": (-60, 60), "altitudeMslCommand": (5000, 20000),
+          "equivalentAirspeedCommand": (200, 400), "trueBaseCourseCommand": (0, 360)}
+    worst = 0.0
+    for _ in range(2000):
+        v = []
+        for name in fast._ctrl_inputs:
+            if name.endswith("_disc"):
+                v.append(float(rng.integers(0, 2)))  # the switches, off and on
+            else:
+                a, b = lo.get(name, (-5.0, 5.0))
+                v.append(float(rng.uniform(a, b)))
+        assert len(v) == n_in
+        x, y = np.array(fast._ctrl(v)), np.array(slow._ctrl(v))
+        worst = max(worst, float(np.max(np.abs(x - y) / (1e-9 + np.abs(y)))))
+    assert worst < 1e-12, worst
+    # the navigator law needs atan2, which the tape has not: it stays on the evaluator
+    gnc = nesc.F16Model("gnc", tapes=True)
+    assert gnc._ctrl.__qualname__ != tape_fn and gnc._aero.__qualname__ == tape_fn
