@@ -93,8 +93,9 @@ OP_AXIS = 20  # di dt x kbp n klo khi flags: segment index (as a number) and fra
 #               the n breakpoints data[kbp:kbp+n] (their inverse widths follow them); x limited
 #               to [data[klo], data[khi]] first; flags bit 0/1: extrapolate below/above
 OP_TABLE = 21  # d nd kv (ri rt stride up) * nd: multilinear interpolation of data[kv:...]
+OP_ATAN2 = 22  # d a b          atan2(a, b): a the y (the F-16 navigator's order), b the x
 
-_BINARY = {"divide": OP_DIV, "power": OP_POW}
+_BINARY = {"divide": OP_DIV, "power": OP_POW, "atan2": OP_ATAN2}
 _RELATIONS = {"lt": OP_LT, "gt": OP_GT, "leq": OP_LE, "geq": OP_GE, "eq": OP_EQ, "neq": OP_NE}
 _UNARY = {"abs": OP_ABS, "sin": OP_SIN, "cos": OP_COS}
 #: MathML operators the tape compiles
@@ -108,6 +109,25 @@ class TapeError(ValueError):
 
 
 # ----------------------------------------------------------------------------- interpreter
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _atan2(y, x):
+    """atan2 on the real parts' quadrant, complex-analytic away from the branch cut (the tape runs
+    in the complex-step kernel too)."""
+    xr = x.real
+    yr = y.real
+    if xr > 0.0:
+        return np.arctan(y / x)
+    if xr < 0.0:
+        if yr >= 0.0:
+            return np.arctan(y / x) + np.pi
+        return np.arctan(y / x) - np.pi
+    if yr > 0.0:
+        return 0.5 * np.pi - np.arctan(x / y)
+    if yr < 0.0:
+        return -0.5 * np.pi - np.arctan(x / y)
+    return 0.0 * x
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -258,6 +278,9 @@ def run_tape(code, data, regs):
         elif op == OP_SIN:
             regs[code[pc + 1]] = np.sin(regs[code[pc + 2]])
             pc += 3
+        elif op == OP_ATAN2:
+            regs[code[pc + 1]] = _atan2(regs[code[pc + 2]], regs[code[pc + 3]])
+            pc += 4
         elif op == OP_COS:
             regs[code[pc + 1]] = np.cos(regs[code[pc + 2]])
             pc += 3

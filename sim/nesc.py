@@ -626,9 +626,8 @@ class F16Model:
     cross_track_course_deg : float, optional
         Integrate the cross-track distance (ft, + right) from this true course as ``aux[0]``.
     tapes : bool
-        Evaluate the models compiled (:mod:`flightsim.daveml_tape`, the same arithmetic in
-        about a fifth of the time) where they compile; False: the DAVE-ML evaluator
-        throughout (the navigator law uses ``atan2``, which the tape lacks, and always is).
+        Evaluate the models compiled (:mod:`flightsim.daveml_tape`: the same arithmetic, to
+        1e-13, in a fifth to an eighth of the time); False: the DAVE-ML evaluator throughout.
     """
 
     record_names = ("aero_Fx", "aero_Fy", "aero_Fz", "aero_L", "aero_M", "aero_N", "thrust",

@@ -303,18 +303,20 @@ def test_bad_requests_are_refused(synth):
     assert isinstance(tape, Tape) and math.isfinite(tape.run([0.1, 0.2])[0])
 
 
-def test_f16_control_law_tape_equals_the_evaluator():
-    """The SAS/autopilot law (piecewise switches, gains) as a tape: the NESC F-16 cases fly it."""
+@pytest.mark.parametrize("law", ["control", "gnc"])
+def test_f16_control_law_tapes_equal_the_evaluator(law):
+    """The SAS/autopilot law and the circle navigator (piecewise switches, gains, atan2) as tapes:
+    the NESC F-16 cases fly them."""
     from flightsim import nesc
 
-    fast, slow = nesc.F16Model("control", tapes=True), nesc.F16Model("control", tapes=False)
+    fast, slow = nesc.F16Model(law, tapes=True), nesc.F16Model(law, tapes=False)
     tape_fn = "Tape.evaluator.<locals>.f"
     assert fast._ctrl.__qualname__ == tape_fn and slow._ctrl.__qualname__ != tape_fn
     rng = np.random.default_rng(7)
-    n_in = len(fast._ctrl_inputs)
-    lo = {"altitudeMsl": (0, 40000), "equivalentAirspeed": (100, 500), "eulerAngle_Yaw": (-180, 180),
-          "eulerAngle_Roll": (-60, 60), "altitudeMslCommand": (5000, 20000),
-          "equivalentAirspeedCommand": (200, 400), "trueBaseCourseCommand": (0, 360)}
+    span = {"altitudeMsl": (0, 40000), "equivalentAirspeed": (100, 500), "eulerAngle_Yaw": (-180, 180),
+            "eulerAngle_Roll": (-60, 60), "altitudeMslCommand": (5000, 20000),
+            "equivalentAirspeedCommand": (200, 400), "trueBaseCourseCommand": (0, 360),
+            "geLatitude": (-90, 90), "geLongitude": (-180, 180)}
     worst = 0.0
     for _ in range(2000):
         v = []
@@ -322,12 +324,20 @@ def test_f16_control_law_tape_equals_the_evaluator():
             if name.endswith("_disc"):
                 v.append(float(rng.integers(0, 2)))  # the switches, off and on
             else:
-                a, b = lo.get(name, (-5.0, 5.0))
-                v.append(float(rng.uniform(a, b)))
-        assert len(v) == n_in
+                lo, hi = span.get(name, (-5.0, 5.0))
+                v.append(float(rng.uniform(lo, hi)))
         x, y = np.array(fast._ctrl(v)), np.array(slow._ctrl(v))
         worst = max(worst, float(np.max(np.abs(x - y) / (1e-9 + np.abs(y)))))
     assert worst < 1e-12, worst
-    # the navigator law needs atan2, which the tape has not: it stays on the evaluator
-    gnc = nesc.F16Model("gnc", tapes=True)
-    assert gnc._ctrl.__qualname__ != tape_fn and gnc._aero.__qualname__ == tape_fn
+
+
+def test_atan2_quadrants_and_complex_step():
+    from flightsim.daveml_tape import _atan2
+
+    for y, x in [(1.0, 2.0), (1.0, -2.0), (-1.0, -2.0), (-1.0, 2.0), (1.0, 0.0), (-1.0, 0.0), (0.0, -1.0),
+                 (0.0, 0.0)]:
+        assert _atan2(y, x) == pytest.approx(math.atan2(y, x), abs=1e-15)
+    h = 1e-30
+    for y, x in [(0.3, -0.7), (-0.2, 0.5)]:  # d atan2 / dy = x / (x^2 + y^2)
+        d = _atan2(complex(y, h), complex(x, 0.0)).imag / h
+        assert d == pytest.approx(x / (x * x + y * y), rel=1e-12)

@@ -2,10 +2,9 @@
 
 The sphere and brick cases (1-10) fly on the compiled RK4; the F-16 cases (11-16) evaluate
 their DAVE-ML aerodynamics, thrust and control law at every RK4 stage (compiled to tapes,
-:mod:`flightsim.daveml_tape`; the navigator law of cases 15-16 on the DAVE-ML evaluator, as it
-needs atan2) and enter the same compiled dynamics function through its external force slot
-from a Python RK4 loop, so they are much slower per step. Each case is flown once to warm the
-caches (numba, DAVE-ML), then timed.
+:mod:`flightsim.daveml_tape`) and enter the same compiled dynamics function through its
+external force slot from a Python RK4 loop, so they are much slower per step. Each case is
+flown once to warm the caches (numba, DAVE-ML), then timed.
 
 Usage: python tools/bench_nesc.py [CASE ...] [--json] [--repeats N] [--dt S]
 """
