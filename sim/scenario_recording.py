@@ -139,16 +139,21 @@ def write_jobs(jobs: Sequence[RecordingJob], target: Path | None, spawn: bool = 
         recorders = []
         # the live flights started the viewer (options.live): these join it, or start it if none did
         spawn_first = spawn and not _viewer_up()
+        viewer = spawn and not spawn_first
         try:  # the flights are recorded side by side, each on its own thread (Rerun's waits overlap)
             for k, job in enumerate(jobs):
                 path = None if tmpdir is None else tmpdir / f"{k:02d}.rrd"
                 sp = spawn_first and k == 0
-                con = connect if connect is not None else ("default" if spawn and not sp else None)
+                con = connect if connect is not None else ("default" if viewer else None)
                 if path is None and con is None and not sp:
                     continue
                 recorders.append(_start(job, path, sp, con))
-                if sp:  # the later ones connect once it listens
+                if sp:  # the later ones connect once it listens (if it started: a display is needed)
                     recorders[-1].wait()
+                    viewer = _viewer_up()
+                    if not viewer:
+                        notes.append("the Rerun viewer did not start (no display?): recorded to the file "
+                                     "only")
                 if path is not None:
                     files.append(path)
         finally:

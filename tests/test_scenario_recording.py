@@ -3,6 +3,8 @@ flies), identical to one written in process; failures there come back as clear e
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from flightsim.replay import open_recordings
@@ -71,3 +73,18 @@ def test_a_dead_process_is_a_clear_error():
     with pytest.raises(RecordingError, match="went away"):
         p.call(int, "1")
     p.close()
+
+
+@pytest.mark.skipif(bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")),
+                    reason="a display would open a real viewer window")
+def test_spawn_without_a_display_still_writes_the_file(tmp_path):
+    """``--spawn --rrd``: with no display the viewer cannot start; the file is written all the same."""
+    from flightsim.recording import DEFAULT_GRPC_URL, viewer_listening
+
+    if viewer_listening(DEFAULT_GRPC_URL, 0.2):
+        pytest.skip("a Rerun viewer is already listening on the default port")
+    out = tmp_path / "s.rrd"
+    r = get("f86-glidepath-airspeed").execute(RunOptions(quick=True, rrd=out, spawn=True))
+    assert r.error is None and r.recording == [str(out)], r.notes
+    assert any("did not start" in n for n in r.notes)
+    assert len([x for x in open_recordings(out) if x.properties["kind"] == "scenario"]) == len(r.record)
