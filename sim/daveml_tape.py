@@ -56,6 +56,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from .complex_math import atan2 as _atan2
 from .daveml import DaveMLError, DaveMLModel, parse_xml_safely
 from .daveml_math import EXTRAPOLATIONS, OPERATORS, MathMLError, parse_math, references
 
@@ -109,25 +110,6 @@ class TapeError(ValueError):
 
 
 # ----------------------------------------------------------------------------- interpreter
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _atan2(y, x):
-    """atan2 on the real parts' quadrant, complex-analytic away from the branch cut (the tape runs
-    in the complex-step kernel too)."""
-    xr = x.real
-    yr = y.real
-    if xr > 0.0:
-        return np.arctan(y / x)
-    if xr < 0.0:
-        if yr >= 0.0:
-            return np.arctan(y / x) + np.pi
-        return np.arctan(y / x) - np.pi
-    if yr > 0.0:
-        return 0.5 * np.pi - np.arctan(x / y)
-    if yr < 0.0:
-        return -0.5 * np.pi - np.arctan(x / y)
-    return 0.0 * x
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")

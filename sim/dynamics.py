@@ -63,6 +63,7 @@ import numba
 import numpy as np
 
 from .atmosphere import us76
+from .complex_math import atan2 as _atan2
 from .daveml_tape import H_NIN, H_NOUT, H_NREG, H_SIZE, run_tape
 from .earth import geodetic_kernel, gravitation_kernel
 
@@ -197,24 +198,6 @@ def _clamp(z, lo, hi):
     if z.real > hi:
         return hi + 0.0 * z
     return z
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _atan2(y, x):
-    """atan2 that is complex-analytic away from the branch cut."""
-    xr = x.real
-    yr = y.real
-    if xr > 0.0:
-        return np.arctan(y / x)
-    if xr < 0.0:
-        if yr >= 0.0:
-            return np.arctan(y / x) + np.pi
-        return np.arctan(y / x) - np.pi
-    if yr > 0.0:
-        return 0.5 * np.pi - np.arctan(x / y)
-    if yr < 0.0:
-        return -0.5 * np.pi - np.arctan(x / y)
-    return 0.0 * x
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")

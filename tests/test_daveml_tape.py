@@ -332,7 +332,7 @@ def test_f16_control_law_tapes_equal_the_evaluator(law):
 
 
 def test_atan2_quadrants_and_complex_step():
-    from flightsim.daveml_tape import _atan2
+    from flightsim.complex_math import atan2 as _atan2
 
     for y, x in [(1.0, 2.0), (1.0, -2.0), (-1.0, -2.0), (-1.0, 2.0), (1.0, 0.0), (-1.0, 0.0), (0.0, -1.0),
                  (0.0, 0.0)]:
