@@ -194,9 +194,15 @@ def write_recording(result: ScenarioResult, options: RunOptions,
     """
     jobs = recording_jobs(result, options)
     target = options.rrd
+    files = None
     if process is not None and process.alive and not options.live:
-        files, notes = process.call(write_jobs, jobs, target)
-    else:
+        try:
+            files, notes = process.call(write_jobs, jobs, target)
+        except RecordingError as exc:
+            if process.alive:  # it ran and failed: the same would fail here
+                raise
+            result.notes.append(f"the recording process stopped ({exc}); recorded in this one")
+    if files is None:
         files, notes = write_jobs(jobs, target, options.spawn, options.connect)
     result.notes.extend(notes)
     return [Path(f) for f in files]

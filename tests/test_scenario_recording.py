@@ -88,3 +88,17 @@ def test_spawn_without_a_display_still_writes_the_file(tmp_path):
     assert r.error is None and r.recording == [str(out)], r.notes
     assert any("did not start" in n for n in r.notes)
     assert len([x for x in open_recordings(out) if x.properties["kind"] == "scenario"]) == len(r.record)
+
+
+def test_a_recording_process_that_died_is_replaced_by_this_one(f86_quick, tmp_path):
+    from flightsim.scenario_recording import write_recording
+
+    result, opts, _ = f86_quick
+    p = RecordingProcess()
+    p._proc.kill()
+    p._proc.wait()
+    out = tmp_path / "fallback.rrd"
+    files = write_recording(result, RunOptions(quick=True, rrd=out), p)
+    p.close()
+    assert files == [out]
+    assert len([r for r in open_recordings(out) if r.properties["kind"] == "scenario"]) == len(result.record)
