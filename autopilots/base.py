@@ -507,17 +507,9 @@ class RollSideslipHold(Autopilot):
 
 # --- registry -----------------------------------------------------------------------------
 #: built-in autopilot factories by name
-def _nesc_f16(**kwargs) -> Autopilot:
-    """NASA's NESC F-16 SAS and autopilot (F16_control.dml), for the ``f16`` aircraft."""
-    from .nesc_f16 import NescF16Autopilot  # imports the DAVE-ML machinery only when asked for
-
-    return NescF16Autopilot(**kwargs)
-
-
 BUILTINS: dict[str, Callable[..., Autopilot]] = {
     "linear": LinearAutopilot,
     "roll-sideslip-hold": RollSideslipHold,
-    "nesc-f16-autopilot": _nesc_f16,
 }
 
 

@@ -16,6 +16,12 @@ At :meth:`~NescF16Autopilot.reset` the law's trim inputs (``trimmedPilotControl_
 and ``trimmedPilotControl_long``) are solved so that, at the trim point, it commands the trim
 elevator and throttle (the package README's way to trim it); the law is then in equilibrium
 where the aircraft is.
+
+It lives with the simulator, not in ``autopilots/`` (whose plugins import nothing of it), because
+it runs a DAVE-ML model with the simulator's DAVE-ML machinery; it is registered in the
+``flightsim.autopilots`` entry-point group as a third-party plugin would be
+(``pyproject.toml``), so ``flightsim autopilots list`` and ``create("nesc-f16-autopilot")``
+find it.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .base import Autopilot, AutopilotError, OperatingPoint
+from .autopilots.base import Autopilot, AutopilotError, OperatingPoint
 
 __all__ = ["NescF16Autopilot"]
 
@@ -57,7 +63,7 @@ class NescF16Autopilot(Autopilot):
                  name: str | None = None) -> None:
         super().__init__(self.MEASUREMENTS, self.COMMANDS, self.EFFECTORS, rate_hz,
                          name=name or "nesc-f16-autopilot")
-        from flightsim import nesc
+        from . import nesc
 
         # the same law (and inputs) the NESC cases fly, compiled
         self._model = nesc.F16Model("control")
