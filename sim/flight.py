@@ -694,6 +694,114 @@ def _stop_reason(params: Params, status: int, t: float, y: np.ndarray, env: np.n
     return head
 
 
+# ------------------------------------------------------------------------------ shared by the runners
+def check_autopilot_call(autopilot, duration) -> None:
+    """The checks every runner makes of its autopilot and duration."""
+    if not isinstance(autopilot, Autopilot):
+        raise FlightError(f"autopilot: expected an Autopilot, got {type(autopilot).__name__}")
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        raise FlightError(f"duration: expected a positive time in s, got {duration!r}")
+
+
+def steps_per_frame(autopilot: Autopilot, dt: float) -> int:
+    """Simulation steps per control frame; the period must be a whole number of steps."""
+    period = autopilot.dt
+    spf = round(period / dt)
+    if spf < 1 or abs(spf * dt - period) > 1e-9 * period:
+        raise FlightError(f"dt: the control period {period:g} s ({autopilot.rate_hz:g} Hz) must be "
+                          f"a whole number of simulation steps; {dt:g} s gives {period / dt:.6g}")
+    return spf
+
+
+@dataclass
+class FlightSetup:
+    """What a runner resolves before flying: names to indices, the trim, commands and noise.
+
+    Built by :func:`setup_flight` from the autopilot's declaration and the values ``z0`` of
+    every signal (:func:`signal_index` layout) and ``u0`` of every input at the trim point;
+    the same for our plant and for JSBSim's.
+    """
+
+    sig: dict[str, str]
+    midx: np.ndarray
+    cidx: list[int]
+    eidx: np.ndarray
+    commands: dict[str, Profile]
+    trim: dict[str, float]
+    op: OperatingPoint
+    mtrim: np.ndarray
+    mwrap: np.ndarray
+    n: int
+    R: np.ndarray
+    NZ: np.ndarray
+    noise_std: np.ndarray
+    bias: np.ndarray
+
+    def meta(self, autopilot: Autopilot, seed, spf: int, path: str, discretization) -> dict:
+        """The flight's description (``Flight.meta`` beyond the log's)."""
+        return {"path": path, "rate_hz": autopilot.rate_hz, "steps_per_frame": spf,
+                "discretization": discretization, "autopilot": autopilot.to_dict(),
+                "seed": seed if isinstance(seed, int) else None,
+                "noise_std": dict(zip(autopilot.measurements, self.noise_std.tolist(), strict=True)),
+                "bias": dict(zip(autopilot.measurements, self.bias.tolist(), strict=True)),
+                "commands": {k: p.to_dict() for k, p in self.commands.items()}}
+
+    def flight(self, autopilot: Autopilot, log: FlightLog, spf: int, measured, controller_output,
+               linear, reason: str, meta: dict) -> Flight:
+        """The :class:`Flight` over ``log``'s rows."""
+        return Flight(log=log, commands=autopilot.commands, measurements=autopilot.measurements,
+                      effectors=autopilot.effectors, command_values=_held(self.R, spf, len(log.t)),
+                      measured=measured, controller_output=controller_output, trim=self.trim,
+                      signals={k: v for k, v in self.sig.items() if k != v}, linear=linear,
+                      reason=reason, meta=meta)
+
+
+def setup_flight(params: Params, autopilot: Autopilot, trim_point, z0: np.ndarray, u0: np.ndarray,
+                 commands, signals, duration: float, dt: float, spf: int, t0: float, noise, bias,
+                 sensor_errors: bool, seed) -> FlightSetup:
+    """Resolve an autopilot's names on ``params``, its trim, the command and noise tables.
+
+    Raises
+    ------
+    FlightError
+        A signal, effector or command that does not resolve.
+    """
+    signals = dict(signals or {})
+    for k in signals:
+        if k not in autopilot.measurements and k not in autopilot.commands:
+            raise FlightError(f"signals: {k!r} is neither a measurement nor a command of "
+                              f"{autopilot.name}")
+    sig = {n: signals.get(n, n) for n in autopilot.measurements + autopilot.commands}
+    midx = np.array([signal_index(params, sig[n]) for n in autopilot.measurements], dtype=np.int64)
+    cidx = [signal_index(params, sig[n]) for n in autopilot.commands]
+    for e in autopilot.effectors:
+        if e not in params._uidx:
+            raise FlightError(f"{autopilot.name} drives {e!r}, which is not a control of "
+                              f"{params.aircraft.name}; controls: {', '.join(params.input_names)}")
+    eidx = np.array([params._uidx[e] for e in autopilot.effectors], dtype=np.int64)
+    commands = dict(commands or {})
+    for k in commands:
+        if k not in autopilot.commands:
+            raise FlightError(f"commands: {autopilot.name} follows no command {k!r}; it follows "
+                              f"{', '.join(autopilot.commands) or 'none'}")
+        commands[k] = as_profile(commands[k])
+    trim = {n: float(z0[i]) for n, i in zip(autopilot.measurements, midx, strict=True)}
+    trim.update({n: float(z0[i]) for n, i in zip(autopilot.commands, cidx, strict=True)})
+    trim.update({e: float(u0[i]) for e, i in zip(autopilot.effectors, eidx, strict=True)})
+    op = OperatingPoint(measurements={n: trim[n] for n in autopilot.measurements},
+                        commands={n: trim[n] for n in autopilot.commands},
+                        effectors={n: trim[n] for n in autopilot.effectors}, source=trim_point)
+    mtrim = np.array([trim[n] for n in autopilot.measurements])
+    mwrap = np.array([sig[n] in _WRAPPED for n in autopilot.measurements], dtype=np.bool_)
+    n = int(round(duration / dt))
+    n_frames = -(-n // spf)
+    R = np.ascontiguousarray(sample(commands, autopilot.commands, t0 + dt * spf * np.arange(n_frames)))
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    NZ, std, off = _noise_table(params, autopilot.measurements, [sig[m] for m in autopilot.measurements],
+                                n_frames, noise, bias, sensor_errors, rng)
+    return FlightSetup(sig, midx, cidx, eidx, commands, trim, op, mtrim, mwrap, n, R, NZ, std, off)
+
+
 # ------------------------------------------------------------------------------ the runner
 def fly(
     aircraft: Aircraft | Params,
@@ -774,19 +882,13 @@ def fly(
         period, a compiled path for a controller with no linear law, ...
     """
     params = aircraft if isinstance(aircraft, Params) else build(aircraft)
-    if not isinstance(autopilot, Autopilot):
-        raise FlightError(f"autopilot: expected an Autopilot, got {type(autopilot).__name__}")
-    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-        raise FlightError(f"duration: expected a positive time in s, got {duration!r}")
+    check_autopilot_call(autopilot, duration)
     period = autopilot.dt
     if dt is None:
         dt = period / math.ceil(period / DT_MAX_DEFAULT - 1e-9)
     if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
         raise FlightError(f"dt: expected a positive step in s, got {dt!r}")
-    spf = round(period / dt)
-    if spf < 1 or abs(spf * dt - period) > 1e-9 * period:
-        raise FlightError(f"dt: the control period {period:g} s ({autopilot.rate_hz:g} Hz) must be "
-                          f"a whole number of simulation steps; {dt:g} s gives {period / dt:.6g}")
+    spf = steps_per_frame(autopilot, dt)
     if path not in ("auto", "compiled", "python"):
         raise FlightError(f"path: expected 'auto', 'compiled' or 'python', got {path!r}")
     law = autopilot.discrete_law()
@@ -803,51 +905,15 @@ def fly(
             raise FlightError(f"{autopilot.name}: its law's period {law.dt} s differs from its "
                               f"rate's {period} s")
 
-    signals = dict(signals or {})
-    for k in signals:
-        if k not in autopilot.measurements and k not in autopilot.commands:
-            raise FlightError(f"signals: {k!r} is neither a measurement nor a command of "
-                              f"{autopilot.name}")
-    sig = {n: signals.get(n, n) for n in autopilot.measurements + autopilot.commands}
-    midx = np.array([signal_index(params, sig[n]) for n in autopilot.measurements], dtype=np.int64)
-    cidx = [signal_index(params, sig[n]) for n in autopilot.commands]
-    for e in autopilot.effectors:
-        if e not in params._uidx:
-            raise FlightError(f"{autopilot.name} drives {e!r}, which is not a control of "
-                              f"{params.aircraft.name}; controls: {', '.join(params.input_names)}")
-    eidx = np.array([params._uidx[e] for e in autopilot.effectors], dtype=np.int64)
-    commands = dict(commands or {})
-    for k in commands:
-        if k not in autopilot.commands:
-            raise FlightError(f"commands: {autopilot.name} follows no command {k!r}; it follows "
-                              f"{', '.join(autopilot.commands) or 'none'}")
-        commands[k] = as_profile(commands[k])
-
     x0, u0 = trim_vectors(params, trim_point)
     _, y0 = evaluate(t0, x0, u0, params)
-    z0 = _signal_values(params, x0, y0)
-    trim_vals = {n: float(z0[i]) for n, i in zip(autopilot.measurements, midx, strict=True)}
-    trim_vals.update({n: float(z0[i]) for n, i in zip(autopilot.commands, cidx, strict=True)})
-    trim_vals.update({e: float(u0[i]) for e, i in zip(autopilot.effectors, eidx, strict=True)})
-    op = OperatingPoint(measurements={n: trim_vals[n] for n in autopilot.measurements},
-                        commands={n: trim_vals[n] for n in autopilot.commands},
-                        effectors={n: trim_vals[n] for n in autopilot.effectors},
-                        source=trim_point)
-    mtrim = np.array([trim_vals[n] for n in autopilot.measurements])
-    mwrap = np.array([sig[n] in _WRAPPED for n in autopilot.measurements], dtype=np.bool_)
-
-    n = int(round(duration / dt))
-    n_frames = -(-n // spf)
-    t_frames = t0 + dt * spf * np.arange(n_frames)
-    R = np.ascontiguousarray(sample(commands, autopilot.commands, t_frames))
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    NZ, std, off = _noise_table(params, autopilot.measurements,
-                                [sig[m] for m in autopilot.measurements], n_frames, noise, bias,
-                                sensor_errors, rng)
+    su = setup_flight(params, autopilot, trim_point, _signal_values(params, x0, y0), u0, commands,
+                      signals, duration, dt, spf, t0, noise, bias, sensor_errors, seed)
+    eidx, midx, mtrim, mwrap, R, NZ, n = su.eidx, su.midx, su.mtrim, su.mwrap, su.R, su.NZ, su.n
 
     lin = None
     if linear is not None:
-        lin = predict_linear(linear, autopilot, op, R, NZ, dt, spf, n, t0)
+        lin = predict_linear(linear, autopilot, su.op, R, NZ, dt, spf, n, t0)
 
     env = envelope_vector(params.aircraft.envelope)
     nx, ny, nu = params.nx, params.ny, params.nu
@@ -869,15 +935,8 @@ def fly(
     seg = n if on_chunk is None else spf * max(1, int(round(chunk_s / (spf * dt))))
     meta = {"aircraft": params.aircraft.name, "dt": dt, "integrator": "rk4", "duration": duration,
             "planet": params.env.planet}
-    meta_fly = {
-        "path": path, "rate_hz": autopilot.rate_hz, "steps_per_frame": spf,
-        "discretization": getattr(law, "method", None) if law is not None else
-        getattr(autopilot, "method", "python"),
-        "autopilot": autopilot.to_dict(), "seed": seed if isinstance(seed, int) else None,
-        "noise_std": dict(zip(autopilot.measurements, std.tolist(), strict=True)),
-        "bias": dict(zip(autopilot.measurements, off.tolist(), strict=True)),
-        "commands": {k: p.to_dict() for k, p in commands.items()},
-    }
+    meta_fly = su.meta(autopilot, seed, spf, path, getattr(law, "method", None) if law is not None
+                       else getattr(autopilot, "method", "python"))
 
     def record(rows: int, status: int) -> Flight:
         """The flight over rows 0 .. rows-1 (views), with the status it stopped with."""
@@ -891,11 +950,7 @@ def fly(
             li = LinearPrediction(t=lin.t[:rows], outputs=lin.outputs, states=lin.states,
                                   inputs=lin.inputs, Y=lin.Y[:rows], X=lin.X[:rows], U=lin.U[:rows],
                                   method=lin.method)
-        return Flight(log=log, commands=autopilot.commands, measurements=autopilot.measurements,
-                      effectors=autopilot.effectors, command_values=_held(R, spf, rows),
-                      measured=M[:rows], controller_output=E[:rows], trim=trim_vals,
-                      signals={k: v for k, v in sig.items() if k != v}, linear=li, reason=reason,
-                      meta={**meta, **meta_fly})
+        return su.flight(autopilot, log, spf, M[:rows], E[:rows], li, reason, {**meta, **meta_fly})
 
     done = [0]
 
@@ -904,7 +959,7 @@ def fly(
             on_chunk(record(rows, 0), done[0], rows)
             done[0] = rows
 
-    autopilot.reset(op)
+    autopilot.reset(su.op)
     if path == "compiled":
         xc = np.zeros(law.nstates)
         scratch = (np.empty(nr + nm), np.empty(ne), m, np.empty(law.nstates), xd_s, y_s)

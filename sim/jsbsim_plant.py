@@ -77,33 +77,31 @@ import control as ct
 import numpy as np
 
 from . import dynamics as dyn
-from .autopilots.base import Autopilot, OperatingPoint
+from .autopilots.base import Autopilot
 from .crosscheck import HIGH_ORDER, JSBSimSession, _dcm_ned_ecef, planet_radius_for
 from .flight import (
     ST_CONTROLLER,
     STATUS,
     Flight,
     FlightError,
-    _held,
-    _noise_table,
     _stop_reason,
+    check_autopilot_call,
     predict_linear,
-    signal_index,
+    setup_flight,
+    steps_per_frame,
     trim_vectors,
 )
 from .integrate import envelope_vector
 from .jsbsim_export import FLAT_PLANET_RADIUS_FT, _safe, export_jsbsim, thrust_property
 from .model import Aircraft, load_aircraft
 from .params import Params, build, evaluate
-from .profiles import Profile, as_profile, sample
+from .profiles import Profile
 from .simulate import FlightLog
 from .state import quaternion_from_euler
 from .units import G0_FT_S2
 
 #: the largest default JSBSim step, s (each command acts one step late: keep it small)
 DT_MAX_DEFAULT = 0.0025
-#: measured signals whose perturbation is wrapped into (-pi, pi]
-_WRAPPED = ("phi", "psi", "chi")
 
 # --- JSBSim's stock X15 as flown here --------------------------------------------------
 #: pitching-moment coefficient per unit ``fcs/pitch-trim-cmd-norm`` of the trimmed stabilizer
@@ -1112,10 +1110,7 @@ def fly_jsbsim(
         As :func:`~flightsim.flight.fly` (names, step, ...); :class:`JSBSimPlantError`
         for what only the JSBSim plant refuses.
     """
-    if not isinstance(autopilot, Autopilot):
-        raise FlightError(f"autopilot: expected an Autopilot, got {type(autopilot).__name__}")
-    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-        raise FlightError(f"duration: expected a positive time in s, got {duration!r}")
+    check_autopilot_call(autopilot, duration)
     if path not in ("auto", "python"):
         raise JSBSimPlantError(f"path: the JSBSim plant runs the autopilot from Python ('auto' or "
                                f"'python'), got {path!r}")
@@ -1128,10 +1123,7 @@ def fly_jsbsim(
     elif dt is None:
         dt = period / math.ceil(period / DT_MAX_DEFAULT - 1e-9)
     _check_dt(dt)
-    spf = round(period / dt)
-    if spf < 1 or abs(spf * dt - period) > 1e-9 * period:
-        raise FlightError(f"dt: the control period {period:g} s ({autopilot.rate_hz:g} Hz) must be "
-                          f"a whole number of simulation steps; {dt:g} s gives {period / dt:.6g}")
+    spf = steps_per_frame(autopilot, dt)
     if not isinstance(plant, JSBSimPlant):
         if not isinstance(plant, Aircraft | Params):
             raise FlightError(f"plant: expected a JSBSimPlant, an Aircraft or Params, got "
@@ -1139,52 +1131,22 @@ def fly_jsbsim(
         plant = _plant_for(plant, trim_point, duration, dt, integrators)
     params = plant.params
 
-    signals = dict(signals or {})
-    for k in signals:
-        if k not in autopilot.measurements and k not in autopilot.commands:
-            raise FlightError(f"signals: {k!r} is neither a measurement nor a command of {autopilot.name}")
-    sig = {n: signals.get(n, n) for n in autopilot.measurements + autopilot.commands}
-    midx = [signal_index(params, sig[n]) for n in autopilot.measurements]
-    cidx = [signal_index(params, sig[n]) for n in autopilot.commands]
-    for e in autopilot.effectors:
-        if e not in params._uidx:
-            raise FlightError(f"{autopilot.name} drives {e!r}, which is not a control of "
-                              f"{params.aircraft.name}; controls: {', '.join(params.input_names)}")
-    eidx = [params._uidx[e] for e in autopilot.effectors]
-    commands = dict(commands or {})
-    for k in commands:
-        if k not in autopilot.commands:
-            raise FlightError(f"commands: {autopilot.name} follows no command {k!r}; it follows "
-                              f"{', '.join(autopilot.commands) or 'none'}")
-        commands[k] = as_profile(commands[k])
-
     x_start, u0, cmd_trim = plant.start(trim_point)
     sensors = list(params.aircraft.sensors.values())
     row0 = plant.read()
     s0 = np.array([_sensor_start(plant, s, row0, x_start) for s in sensors])
     X0, Y0 = plant.convert(np.array([row0]), s0.reshape(1, -1))
     z0 = np.concatenate([Y0[0], X0[0], [_ps(Y0[0], "p_s"), _ps(Y0[0], "r_s")]])
-    trim_vals = {n: float(z0[i]) for n, i in zip(autopilot.measurements, midx, strict=True)}
-    trim_vals.update({n: float(z0[i]) for n, i in zip(autopilot.commands, cidx, strict=True)})
-    trim_vals.update({e: float(u0[i]) for e, i in zip(autopilot.effectors, eidx, strict=True)})
-    op = OperatingPoint(measurements={n: trim_vals[n] for n in autopilot.measurements},
-                        commands={n: trim_vals[n] for n in autopilot.commands},
-                        effectors={n: trim_vals[n] for n in autopilot.effectors}, source=trim_point)
-    mtrim = np.array([trim_vals[n] for n in autopilot.measurements])
-    mwrap = [sig[n] in _WRAPPED for n in autopilot.measurements]
-
-    n = int(round(duration / dt))
-    n_frames = -(-n // spf)
-    R = sample(commands, autopilot.commands, t0 + dt * spf * np.arange(n_frames))
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    NZ, std, off = _noise_table(params, autopilot.measurements, [sig[m] for m in autopilot.measurements],
-                                n_frames, noise, bias, sensor_errors, rng)
+    su = setup_flight(params, autopilot, trim_point, z0, u0, commands, signals, duration, dt, spf, t0,
+                      noise, bias, sensor_errors, seed)
+    sig, midx, eidx, R, NZ, n = su.sig, list(su.midx), list(su.eidx), su.R, su.NZ, su.n
+    mtrim, mwrap = su.mtrim, list(su.mwrap)
     lin = None
     if linear is not None:
-        lin = predict_linear(linear, autopilot, op, R, NZ, dt, spf, n, t0)
+        lin = predict_linear(linear, autopilot, su.op, R, NZ, dt, spf, n, t0)
 
     readers = [plant.signal_reader(sig[m]) for m in autopilot.measurements]
-    autopilot.reset(op)
+    autopilot.reset(su.op)
     raw, U, E, M, S, status = _loop(plant, autopilot, params, n, spf, dt, t0, u0, cmd_trim, eidx, readers,
                                     midx, mtrim, mwrap, R, NZ, row0, s0, sensors)
     rows = raw.shape[0]
@@ -1197,19 +1159,9 @@ def fly_jsbsim(
     log = FlightLog(t=t, X=X, Y=Y, U=U, params=params, status=STATUS[status], meta=dict(meta))
     if lin is not None and rows < n + 1:
         lin = dataclasses.replace(lin, t=lin.t[:rows], Y=lin.Y[:rows], X=lin.X[:rows], U=lin.U[:rows])
-    meta.update({
-        "path": "python", "rate_hz": autopilot.rate_hz, "steps_per_frame": spf,
-        "discretization": getattr(autopilot, "method", "python"), "autopilot": autopilot.to_dict(),
-        "seed": seed if isinstance(seed, int) else None,
-        "noise_std": dict(zip(autopilot.measurements, std.tolist(), strict=True)),
-        "bias": dict(zip(autopilot.measurements, off.tolist(), strict=True)),
-        "commands": {k: p.to_dict() for k, p in commands.items()},
-        "jsbsim": plant.to_dict(), "command_delay_s": dt,
-    })
-    return Flight(log=log, commands=autopilot.commands, measurements=autopilot.measurements,
-                  effectors=autopilot.effectors, command_values=_held(R, spf, rows), measured=M,
-                  controller_output=E, trim=trim_vals, signals={k: v for k, v in sig.items() if k != v},
-                  linear=lin, reason=reason, meta=meta)
+    meta.update(su.meta(autopilot, seed, spf, "python", getattr(autopilot, "method", "python")))
+    meta.update({"jsbsim": plant.to_dict(), "command_delay_s": dt})
+    return su.flight(autopilot, log, spf, M, E, lin, reason, meta)
 
 
 def _ps(y: np.ndarray, name: str) -> float:
