@@ -954,8 +954,8 @@ def fly(
 
     done = [0]
 
-    def segment_done(rows: int, final: bool) -> None:
-        if on_chunk is not None and not final and rows > done[0]:
+    def segment_done(rows: int) -> None:
+        if on_chunk is not None and rows > done[0]:
             on_chunk(record(rows, 0), done[0], rows)
             done[0] = rows
 
@@ -971,7 +971,7 @@ def fly(
                                         work, *scratch)
             if status != 0 or k1 >= n:
                 break
-            segment_done(rows, False)
+            segment_done(rows)
             k = k1
     else:
         rows, status = _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim,
@@ -991,10 +991,10 @@ def _held(R: np.ndarray, spf: int, rows: int) -> np.ndarray:
 
 def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, mwrap, R, NZ, X, Y,
                  U, E, M, work, m, xd_s, y_s, seg: int = 0,
-                 segment_done: Callable[[int, bool], None] | None = None) -> tuple[int, int]:
+                 segment_done: Callable[[int], None] | None = None) -> tuple[int, int]:
     """The Python-plugin path: the compiled loop one control period at a time.
 
-    With ``seg`` > 0, ``segment_done(rows, False)`` is called after every ``seg`` steps.
+    With ``seg`` > 0, ``segment_done(rows)`` is called after every ``seg`` steps.
     """
     arrays = params.arrays
     pf, terms, tabi, tabf, act, eng, sen, prg = arrays
@@ -1025,7 +1025,7 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
             return rows, st
         k += steps
         if seg and k % seg == 0 and k < n and segment_done is not None:
-            segment_done(k, False)
+            segment_done(k)
     # the final row: outputs at the last state under the last inputs (what _segment just evaluated)
     U[n] = U[n - 1]
     E[n] = E[n - 1]

@@ -662,7 +662,6 @@ class F16Model:
             aero_axes="body", terms={k: {} for k in ("CX", "CY", "CZ", "Cl", "Cm", "Cn")},
             tables=[], polar=None, engines=[], sensors={},
             envelope={"V_min": 100.0, "altitude_min": 0.0})
-        self.tapes = tapes
         self._aero = _fast_evaluator(
             aero, ["trueAirspeed", "angleOfAttack", "angleOfSideslip", "bodyAngularRate_Roll",
                    "bodyAngularRate_Pitch", "bodyAngularRate_Yaw", "elevatorDeflection",

@@ -1,7 +1,7 @@
 """Rerun recordings of NESC check-cases: our trajectory beside the participants', and the check.
 
 One recording per case (``"NESC case <id>: <title>"``), several cases merged into one file
-(:func:`flightsim.scenario.merge_recordings`). Entities, all on the ``time`` timeline:
+(:func:`flightsim.scenario_recording.place_files`). Entities, all on the ``time`` timeline:
 
 ``/check/<signal>``
     The test itself: our deviation from the participants' mean, and the band (plus and
@@ -207,7 +207,7 @@ def record_cases(entries: Sequence[tuple[Trajectory, Mapping, CaseComparison | N
                  properties: Mapping | None = None) -> list[Path]:
     """Record several cases: one recording each, merged into ``path`` (or one file each beside it
     when the ``rerun`` tool cannot merge). Returns the files written."""
-    from .scenario import merge_recordings
+    from .scenario_recording import place_files
 
     if path is None:
         for k, (traj, refs, cmp) in enumerate(entries):
@@ -215,7 +215,6 @@ def record_cases(entries: Sequence[tuple[Trajectory, Mapping, CaseComparison | N
                         connect=connect if connect is not None else ("default" if spawn and k else None),
                         properties=properties)
         return []
-    path = Path(path)
     tmp = Path(tempfile.mkdtemp(prefix="flightsim-nesc-rrd-"))
     try:
         files = []
@@ -225,17 +224,6 @@ def record_cases(entries: Sequence[tuple[Trajectory, Mapping, CaseComparison | N
                         connect=connect if connect is not None else ("default" if spawn and k else None),
                         properties=properties)
             files.append(f)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if len(files) == 1:
-            shutil.move(str(files[0]), path)
-            return [path]
-        if merge_recordings(files, path):
-            return [path]
-        out = []
-        for k, f in enumerate(files):
-            dst = path.with_name(f"{path.stem}-{k + 1}{path.suffix}")
-            shutil.move(str(f), dst)
-            out.append(dst)
-        return out
+        return place_files(files, Path(path))[0]
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

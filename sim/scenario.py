@@ -705,22 +705,6 @@ def junit_xml(results: Iterable[ScenarioResult], suite: str = "flightsim.validat
     return "\n".join(out) + "\n"
 
 
-# ------------------------------------------------------------------------------ recording
-def write_recording(result: ScenarioResult, options: RunOptions) -> list[Path]:
-    """Record ``result.record`` into ``options.rrd`` (and a viewer); see
-    :func:`flightsim.scenario_recording.write_recording`."""
-    from .scenario_recording import write_recording as write
-
-    return write(result, options)
-
-
-def merge_recordings(files: Sequence[Path], target: Path) -> bool:
-    """Merge ``.rrd`` files into one (:func:`flightsim.scenario_recording.merge_recordings`)."""
-    from .scenario_recording import merge_recordings as merge
-
-    return merge(files, target)
-
-
 # ------------------------------------------------------------------------------ validation
 def validate(names: Sequence[str] | None = None, quick: bool = False,
              progress: Progress | None = None, png_dir: Path | None = None,

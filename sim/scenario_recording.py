@@ -35,8 +35,8 @@ import numpy as np
 
 from .scenario import RECORDING_MAX_HZ, RecordedFlight, RunOptions, ScenarioResult
 
-__all__ = ["RecordingJob", "RecordingProcess", "merge_recordings", "recording_jobs", "rerun_command",
-           "write_jobs", "write_recording"]
+__all__ = ["RecordingJob", "RecordingProcess", "merge_recordings", "place_files", "recording_jobs",
+           "rerun_command", "write_jobs", "write_recording"]
 
 
 def _channel_series(rf: RecordedFlight, name: str):
@@ -167,21 +167,31 @@ def write_jobs(jobs: Sequence[RecordingJob], target: Path | None, spawn: bool = 
                 raise errors[0]
         if target is None or not files:
             return written, notes
-        target.parent.mkdir(parents=True, exist_ok=True)
-        if len(files) == 1:
-            shutil.move(str(files[0]), target)
-            return [str(target)], notes
-        if merge_recordings(files, target):
-            return [str(target)], notes
-        for k, p in enumerate(files):
-            dst = target.with_name(f"{target.stem}-{k + 1}{target.suffix}")
-            shutil.move(str(p), dst)
-            written.append(str(dst))
-        notes.append("rerun rrd merge unavailable: one recording file per flight")
-        return written, notes
+        placed, merged = place_files(files, target)
+        if not merged:
+            notes.append("rerun rrd merge unavailable: one recording file per flight")
+        return [str(f) for f in placed], notes
     finally:
         if tmpdir is not None:
             shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def place_files(files: Sequence[Path], target: Path) -> tuple[list[Path], bool]:
+    """Put recordings (one per file) at ``target``: moved (one) or merged (several); when they
+    cannot be merged, each beside it as ``<stem>-<n>.rrd``. Returns the files and whether they
+    are one file."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if len(files) == 1:
+        shutil.move(str(files[0]), target)
+        return [target], True
+    if merge_recordings(files, target):
+        return [target], True
+    out = []
+    for k, f in enumerate(files):
+        dst = target.with_name(f"{target.stem}-{k + 1}{target.suffix}")
+        shutil.move(str(f), dst)
+        out.append(dst)
+    return out, False
 
 
 def write_recording(result: ScenarioResult, options: RunOptions,

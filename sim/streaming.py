@@ -192,7 +192,7 @@ class FlightStream:
         Already begun, with the flight's channels (:func:`channels_of`).
     baseline : Flight, optional
         Channels are recorded relative to this flight's response (a scenario's
-        unperturbed flight), as :func:`flightsim.scenario.write_recording` does.
+        unperturbed flight), as :func:`flightsim.scenario_recording.write_recording` does.
     pace : callable, optional
         Called with the chunk's last time (a :class:`Pacer`, to watch in real time).
     """
