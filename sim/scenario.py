@@ -565,8 +565,7 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         add_recording_arguments = None
     if add_recording_arguments is not None:
         add_recording_arguments(parser)
-        g = [a for a in parser._action_groups if a.title == "recording (Rerun)"]
-        (g[0] if g else parser).add_argument(
+        parser.add_argument_group("live view").add_argument(
             "--realtime", nargs="?", type=_positive_float, const=1.0, metavar="SPEED",
             help="with --spawn or --connect: fly at SPEED times real time (default 1) to watch the "
                  "flights as they happen")
