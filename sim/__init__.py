@@ -8,6 +8,24 @@ from pathlib import Path
 __version__ = "0.1.0"
 
 
+def _one_blas_thread() -> None:
+    """Run NumPy's BLAS on one thread unless the user chose otherwise (before NumPy loads it).
+
+    flightsim's matrices are a few dozen rows at most: BLAS threads there only spin, and on a
+    two-core machine they take the core the recording process writes on. Measured on
+    ``flightsim fly x15-lateral-decoupling --no-rrd`` (2 shared cores, interleaved runs): 4.07 s
+    median with OpenBLAS's default threads, 3.49 s with one. Imported after NumPy (a user's
+    script that imported it first), this changes nothing.
+    """
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        if var in os.environ:
+            return
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
+_one_blas_thread()
+
+
 def _set_numba_cache_dir() -> None:
     """Key numba's on-disk cache by the source of every simulator module.
 
