@@ -25,7 +25,7 @@ from flightsim.linearize import linearize
 from flightsim.model import load_aircraft
 from flightsim.params import Params, build
 from flightsim.profiles import Doublet
-from flightsim.scenario import RecordedFlight, RunOptions, Scenario, ScenarioResult
+from flightsim.scenario import RunOptions, Scenario, ScenarioResult
 from flightsim.scenarios._common import (
     DEG,
     Channel,
@@ -154,9 +154,9 @@ class SequentialScenario(Scenario):
                     linear=flown, signals=dict(self.signals))
             flights[key] = f
             res.flights[key] = f
+            res.record_flight(f"{self.command} doublet {_amplitude(f) / DEG:g} deg/s", f,
+                              dict(self.channel_units))
             self._metrics(res, key, f, amp, radius, checked=key == "doublet")
-        res.record = [RecordedFlight(f"{self.command} doublet {_amplitude(f) / DEG:g} deg/s", f,
-                                     dict(self.channel_units)) for f in flights.values()]
         if options.png_dir is not None:
             self._pngs(res, flights, options.png_dir)
         if options.quick:

@@ -54,7 +54,7 @@ from flightsim.linearize import LinearModel, linearize
 from flightsim.model import load_aircraft
 from flightsim.params import Params, build
 from flightsim.profiles import Step
-from flightsim.scenario import RecordedFlight, RunOptions, Scenario, ScenarioResult
+from flightsim.scenario import RunOptions, Scenario, ScenarioResult
 from flightsim.scenarios._common import (
     Channel,
     StepCell,
@@ -244,6 +244,7 @@ class F86GlidepathAirspeed(Scenario):
 
         flights = {}
         amps = {}
+        rec = {}
         for ch in CHANNELS:
             prog.step(f"sizing the {ch} step from its linear prediction")
             probe = self.fly(params, tp, ap, {ch: Step(OPERATIONAL[ch], T_STEP)}, duration, linear=plant)
@@ -261,6 +262,12 @@ class F86GlidepathAirspeed(Scenario):
             self._flight_metrics(res, ch, f, base, amp, pred, radius, checked=True)
             res.flights[f"{ch}_step_operational"] = probe
             self._flight_metrics(res, ch, probe, base, OPERATIONAL[ch], pred, radius, checked=False)
+            rec[ch] = (f, probe)
+            if len(rec) == len(CHANNELS):  # into the recording now, written while we fly on
+                for label, k in (("linear range", 0), ("operational", 1)):
+                    for c in CHANNELS:
+                        res.record_flight(f"{c} step ({label})", rec[c][k],
+                                          {"airspeed": "ft/s", "glide_path": "rad"}, baseline=base)
 
         if not options.quick:
             prog.step("the printed design (c22 = +7.5...)")
@@ -282,12 +289,6 @@ class F86GlidepathAirspeed(Scenario):
         res.data["interaction_matrix"] = m.to_dict()
         res.data["interaction_matrix_note"] = ("linear-range steps, in units of each channel's step "
                                                "(peak off-axis / its own step, per commanded step)")
-        res.record = [RecordedFlight(f"{ch} step (linear range)", flights[ch],
-                                     {"airspeed": "ft/s", "glide_path": "rad"}, baseline=base)
-                      for ch in CHANNELS]
-        res.record += [RecordedFlight(f"{ch} step (operational)", res.flights[f"{ch}_step_operational"],
-                                      {"airspeed": "ft/s", "glide_path": "rad"}, baseline=base)
-                       for ch in CHANNELS]
         if options.png_dir is not None:
             self._pngs(res, flights, amps, base, options.png_dir)
         if options.quick:

@@ -52,7 +52,7 @@ from flightsim.linearize import LinearModel, linearize
 from flightsim.model import load_aircraft
 from flightsim.params import Params, build
 from flightsim.profiles import Step
-from flightsim.scenario import RecordedFlight, RunOptions, Scenario, ScenarioError, ScenarioResult
+from flightsim.scenario import RunOptions, Scenario, ScenarioError, ScenarioResult
 from flightsim.scenarios._common import (
     StepCell,
     angle,
@@ -263,6 +263,11 @@ class X15LateralDecoupling(Scenario):
                         linear=plant, signals=SIGNALS)
                 flights[key][ch] = f
                 res.flights[f"{key}/{ch}_step"] = f
+                if key == "augmented" or ch == "beta":  # into the recording now, written while we fly on
+                    how = ("designed with actuators" if key == "augmented"
+                           else "thesis design (no actuators)")
+                    res.record_flight(f"{ch} step {AMPLITUDE / DEG:g} deg, {how}", f,
+                                      {c: "rad" for c in CHANNELS})
                 self._flight_metrics(res, key, ch, f, radius, options.quick)
         self._comparison(res, flights)
         for key in laws:
@@ -274,12 +279,6 @@ class X15LateralDecoupling(Scenario):
 
         if sweep:
             self._sweep(res, params, tp, laws, plant, flights, sweep, duration, prog)
-        rec = [RecordedFlight(f"{ch} step {AMPLITUDE / DEG:g} deg, designed with actuators",
-                              flights["augmented"][ch], {c: "rad" for c in CHANNELS})
-               for ch in CHANNELS]
-        rec.append(RecordedFlight(f"beta step {AMPLITUDE / DEG:g} deg, thesis design (no actuators)",
-                                  flights["thesis"]["beta"], {c: "rad" for c in CHANNELS}))
-        res.record = rec
         if options.png_dir is not None:
             self._pngs(res, flights, options.png_dir)
         if options.quick:

@@ -136,16 +136,30 @@ def _initial_condition(args, params):
 
 def _cmd_simulate(args) -> int:
     from .recording import recording_target
-    from .replay import command_line, record_simulation, simulate_args, simulate_from_args
 
     path, spawn, connect = recording_target(args, os.path.splitext(os.path.basename(args.aircraft))[0])
+    process = None
+    if path is not None and not spawn and connect is None:  # Rerun's import there overlaps the flight
+        from .scenario_recording import start_process
+
+        process = start_process()
+    try:
+        return _simulate_and_report(args, path, spawn, connect, process)
+    finally:
+        if process is not None:
+            process.close()
+
+
+def _simulate_and_report(args, path, spawn, connect, process) -> int:
+    from .replay import command_line, record_simulation, simulate_args, simulate_from_args
+
     log = simulate_from_args(args)
     ac, how = log.params.aircraft, log.meta["initial_condition"]
     wrote = []
     if args.csv:
         wrote.append(str(log.to_csv(args.csv)))
     if path is not None or spawn or connect is not None:
-        record_simulation(log, args, path, spawn=spawn, connect=connect,
+        record_simulation(log, args, path, spawn=spawn, connect=connect, process=process,
                           command=command_line("flightsim simulate", simulate_args(args)))
         if path is not None:
             wrote.append(str(path))

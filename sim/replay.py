@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .recording import TIMELINE, Recorder, RecordingError, file_sha256, record_flight_log
+from .recording import TIMELINE, RecordingError, file_sha256, record_flight_log
 from .simulate import FlightLog
 
 #: properties that hold lists (every other property value is a scalar)
@@ -526,11 +526,31 @@ def simulation_properties(log: FlightLog, args, command: str = "") -> dict[str, 
 
 
 def record_simulation(log: FlightLog, args, path: str | Path | None = None, *, spawn: bool = False,
-                      connect: str | None = None, command: str = "") -> Recorder:
-    """Record a ``flightsim simulate`` flight with what :func:`refly_simulate` needs to re-fly it."""
-    return record_flight_log(log, path, spawn=spawn, connect=connect,
-                             properties=simulation_properties(log, args, command),
-                             name=f"{log.params.aircraft.name} simulate")
+                      connect: str | None = None, command: str = "", process=None) -> None:
+    """Record a ``flightsim simulate`` flight with what :func:`refly_simulate` needs to re-fly it.
+
+    With a live ``process`` (a :class:`flightsim.scenario_recording.RecordingProcess`) and only a
+    file to write, the file is written there (Rerun was imported there while this one flew);
+    a process that stopped is replaced by this one.
+    """
+    props = simulation_properties(log, args, command)
+    name = f"{log.params.aircraft.name} simulate"
+    if process is not None and process.alive and path is not None and not spawn and connect is None:
+        from .scenario_recording import RecordingError as ProcessError
+
+        try:
+            process.call(write_flight_log, log, str(path), props, name)
+            return
+        except ProcessError:
+            if process.alive:  # it ran and failed: the same would fail here
+                raise
+    record_flight_log(log, path, spawn=spawn, connect=connect, properties=props, name=name)
+
+
+def write_flight_log(log: FlightLog, path: str, properties: dict[str, Any], name: str) -> None:
+    """:func:`flightsim.recording.record_flight_log` to a file, returning nothing (it runs in the
+    recording process: its reply must pickle)."""
+    record_flight_log(log, path, properties=properties, name=name)
 
 
 def refly_simulate(props: dict[str, Any], out: Path) -> None:
@@ -590,4 +610,5 @@ __all__ = [
     "map_flight_file", "open_recording", "open_recordings", "parse_mapping", "read_flight_csv",
     "record_inputs_flight", "record_simulation", "refly_inputs", "refly_scenario", "refly_simulate",
     "replay", "scenario_replay_properties", "simulate_args", "simulate_from_args", "simulation_properties",
+    "write_flight_log",
 ]

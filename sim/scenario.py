@@ -187,6 +187,17 @@ class ScenarioResult:
     notes: list[str] = field(default_factory=list)
     elapsed_s: float = 0.0
     error: str | None = None
+    #: the run's recording, handed each flight :meth:`record_flight` records (set by the runner)
+    recorder: Any = field(default=None, repr=False, compare=False)
+
+    def record_flight(self, label: str, flight, channels: dict, baseline=None) -> RecordedFlight:
+        """Put a flight in the recording (appended to :attr:`record`) as soon as it is flown: the
+        run's recording writes it while the run goes on. Returns the :class:`RecordedFlight`."""
+        rf = RecordedFlight(label, flight, channels, baseline)
+        self.record.append(rf)
+        if self.recorder is not None:
+            self.recorder.add(rf)
+        return rf
 
     def add(self, name: str, value, limit: float | None = None, kind: str = "max", unit: str = "",
             description: str = "") -> Metric:
@@ -382,8 +393,10 @@ class Scenario:
        and add a :class:`Metric` per number, with a limit for those that decide
        the verdict. Honour ``options.quick`` (a short form for tests and CI),
        write PNGs to ``options.png_dir`` when given, show long work through
-       ``options.progress``, and put the flights worth watching in
-       ``result.record``: the runner writes them to the recording.
+       ``options.progress``, and put each flight worth watching in the recording
+       with ``result.record_flight(label, flight, channels)`` as soon as it is
+       flown (it is written while the run goes on; flights only listed in
+       ``result.record`` are written when the run ends).
     4. Optional: :meth:`add_arguments` for scenario options (read them from
        ``options.extra``) and :meth:`check` to refuse bad ones before anything flies.
     5. End the module with ``if __name__ == "__main__": sys.exit(SCENARIO.main())``
@@ -403,8 +416,10 @@ class Scenario:
                 f"aircraft: {self.aircraft}\nearth: {self.earth}\natmosphere: {self.atmosphere}")
 
     def new_result(self) -> ScenarioResult:
-        """An empty result with this scenario's name, title and header."""
-        return ScenarioResult(name=self.name, title=self.title or self.name, header=self.header())
+        """An empty result with this scenario's name, title and header (and, in a run that
+        records, the run's recording: :meth:`ScenarioResult.record_flight`)."""
+        return ScenarioResult(name=self.name, title=self.title or self.name, header=self.header(),
+                              recorder=self._recording)
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         """Scenario-specific options (none by default)."""
@@ -417,6 +432,7 @@ class Scenario:
         raise NotImplementedError(f"{type(self).__name__} must implement run(options)")
 
     _runner = None
+    _recording = None
 
     def fly(self, *args, **kwargs):
         """Fly one flight on the plant the run's options chose (:func:`flightsim.cli_plant.select_plant`).
@@ -430,28 +446,46 @@ class Scenario:
         return self._runner(*args, **kwargs)
 
     def execute(self, options: RunOptions) -> ScenarioResult:
-        """:meth:`run`, timed, then the recording written; an exception becomes the result's error.
+        """:meth:`run`, timed, its recording written; an exception becomes the result's error.
 
-        A recording to a file only is written by a second process started now, which imports
-        Rerun while this one flies (:class:`flightsim.scenario_recording.RecordingProcess`).
+        A recording to a file only is written by a second process
+        (:class:`flightsim.scenario_recording.RecordingProcess`; the one the command line
+        started before importing the scenario, or one started now), which imports Rerun and
+        writes each flight the scenario records while this process flies on. A run that stops
+        (an error, Ctrl-C) still leaves the recording of the flights it flew.
         """
         t0 = time.monotonic()
         process = None
-        in_process = os.environ.get("FLIGHTSIM_RECORD_IN_PROCESS") == "1"
-        if options.rrd is not None and not options.live and not in_process:
-            try:
-                from .scenario_recording import RecordingProcess
+        recording = None
+        if options.records:
+            from . import scenario_recording as sr
 
-                process = RecordingProcess()
-            except (OSError, RuntimeError, ImportError):
-                process = None  # written here instead
+            if options.rrd is not None and not options.live:  # else (or None) written here
+                process = sr.take_prestarted() or sr.start_process()
+            recording = sr.RunRecording(self.name, options, process)
+        self._recording = recording
         try:
-            return self._execute(options, t0, process)
+            result = self._execute(options, t0)
+            if recording is not None:
+                self._write_recording(result, recording)
+        except BaseException as exc:  # Ctrl-C: what was flown is still recorded, then it goes on
+            if recording is not None and recording.flights and not recording.finished:
+                try:
+                    recording.finish(recording.flights, f"# {self.title or self.name}\n\n"
+                                     f"**The run was stopped** ({type(exc).__name__}) after "
+                                     f"{len(recording.flights)} recorded flight(s).",
+                                     {"passed": False, "run": f"stopped by {type(exc).__name__}"})
+                except Exception:  # noqa: BLE001 (the interruption is what the caller must see)
+                    pass
+            raise
         finally:
+            self._recording = None
             if process is not None:
                 process.close()
+        options.progress.done()
+        return result
 
-    def _execute(self, options: RunOptions, t0: float, process) -> ScenarioResult:
+    def _execute(self, options: RunOptions, t0: float) -> ScenarioResult:
         try:
             from .cli_plant import select_plant
 
@@ -469,15 +503,27 @@ class Scenario:
             result = self.new_result()
             result.error = f"{type(exc).__name__}: {exc}"
         result.elapsed_s = time.monotonic() - t0
-        if options.records and result.record and result.error is None:
-            try:
-                from .scenario_recording import write_recording as write
-
-                result.recording = [str(p) for p in write(result, options, process)]
-            except Exception as exc:  # a recording failure must not hide the flight's verdict
-                result.notes.append(f"recording not written: {type(exc).__name__}: {exc}")
-        options.progress.done()
         return result
+
+    def _write_recording(self, result: ScenarioResult, recording) -> None:
+        """Finish the run's recording: the flights of ``result.record`` (or, when the run broke,
+        the ones it recorded before), the summary and the verdict."""
+        if result.error is None:
+            flights, summary = result.record, result.markdown()
+            props = {"passed": result.passed}
+        else:
+            flights = recording.flights
+            summary = (f"# {result.title}\n\n**The run failed**: {result.error}\n\n"
+                       f"{len(flights)} flight(s) were recorded before it did.")
+            props = {"passed": False, "run": f"failed: {result.error}"}
+        if not flights:
+            return
+        try:
+            files, notes = recording.finish(flights, summary, props)
+            result.recording = [str(p) for p in files]
+            result.notes.extend(notes)
+        except Exception as exc:  # a recording failure must not hide the flight's verdict
+            result.notes.append(f"recording not written: {type(exc).__name__}: {exc}")
 
     def main(self, argv: Sequence[str] | None = None) -> int:
         """Run as a script: ``python scenarios/<name>.py [options]``; returns the exit status."""
@@ -485,6 +531,11 @@ class Scenario:
         add_run_arguments(ap)
         self.add_arguments(ap)
         args = ap.parse_args(argv)
+        if not (getattr(args, "no_rrd", True) or getattr(args, "spawn", False)
+                or getattr(args, "connect", None) is not None):
+            from .scenario_recording import prestart
+
+            prestart()  # Rerun's import, in the recording process, overlaps the design
         try:
             return run_and_report(self, args)
         except ScenarioError as exc:

@@ -1,32 +1,43 @@
 """Writing a scenario's recording: one Rerun recording per flight, merged into one file.
 
-:func:`write_recording` is what :meth:`flightsim.scenario.Scenario.execute` calls once a run
-is over. Each flight worth watching (``result.record``) becomes its own recording (its
-blueprint, its timeline from 0) named ``"<scenario>: <label>"``, kept at most
-:data:`flightsim.scenario.RECORDING_MAX_HZ` rows per second of flight, written side by side on
-recorder threads and merged into ``options.rrd`` with ``rerun rrd merge`` (Rerun files cannot
-be concatenated: each ends with a footer that indexes it).
+A run's recording is a :class:`RunRecording`. A scenario hands it each flight worth watching
+as soon as that flight is flown (:meth:`flightsim.scenario.ScenarioResult.record_flight`);
+flights a scenario only lists in ``result.record`` are handed over when the run ends. Each
+flight becomes its own recording (its blueprint, its timeline from 0) named
+``"<scenario>: <label>"``, kept at most :data:`flightsim.scenario.RECORDING_MAX_HZ` rows per
+second of flight and written on a recorder thread of its own (:class:`FlightWriter`). When the
+run ends, the summary (metrics, verdict) goes into each, they are closed and merged into
+``options.rrd`` with ``rerun rrd merge`` (Rerun files cannot be concatenated: each ends with a
+footer that indexes it).
 
-When the recording only goes to a file, it is written by a :class:`RecordingProcess` started
-with the run: a second Python process that imports Rerun (half a second) on the other core
-while the scenario designs and flies, and then writes the files from the flights it is sent.
-The flights' data (decimated logs, channel series, properties) cross as pickles; nothing of
-the run waits for Rerun but the writing itself. A viewer (``--spawn``/``--connect``) is fed
-from this process, as the live flights are.
+When the recording only goes to a file, it is written by a :class:`RecordingProcess`: a
+second Python process, started before the scenario is even imported
+(:func:`prestart`), that imports Rerun (half a second) on the other core and writes each
+flight while this process designs and flies the next. The flights' data (decimated logs,
+channel series, properties) cross as pickles on a thread of this process; nothing of the run
+waits for Rerun but the closing and merging at the end. If the run stops early (an error,
+Ctrl-C), what was flown is still closed and placed at ``options.rrd``. A viewer
+(``--spawn``/``--connect``) is fed from this process, as the live flights are.
 """
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import importlib.util
 import math
 import os
 import pickle
+import queue
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
+import uuid
 from collections.abc import Mapping, Sequence
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,8 +46,9 @@ import numpy as np
 
 from .scenario import RECORDING_MAX_HZ, RecordedFlight, RunOptions, ScenarioResult
 
-__all__ = ["RecordingJob", "RecordingProcess", "merge_recordings", "place_files", "recording_jobs",
-           "rerun_command", "write_jobs", "write_recording"]
+__all__ = ["FlightWriter", "RecordingJob", "RecordingProcess", "RunRecording", "merge_recordings",
+           "place_files", "prestart", "recording_jobs", "rerun_command", "run_properties", "start_process",
+           "take_prestarted", "write_jobs"]
 
 
 def _channel_series(rf: RecordedFlight, name: str):
@@ -72,11 +84,11 @@ class RecordingJob:
     channels: dict[str, str]
     series: dict[str, tuple[np.ndarray | None, np.ndarray, np.ndarray | None]]  # command, nonlinear, linear
     properties: dict[str, Any]
-    summary: str
+    summary: str | None           # None: sent when the run ends (FlightWriter.finish)
     name: str
 
 
-def recording_job(rf: RecordedFlight, name: str, properties: Mapping[str, Any], summary: str,
+def recording_job(rf: RecordedFlight, name: str, properties: Mapping[str, Any], summary: str | None = None,
                   max_hz: float = RECORDING_MAX_HZ) -> RecordingJob:
     """One flight's recording as data: the log kept at ``max_hz``, the channels, the properties."""
     from .simulate import FlightLog
@@ -96,14 +108,19 @@ def recording_job(rf: RecordedFlight, name: str, properties: Mapping[str, Any], 
     return RecordingJob(rlog, dict(rf.channels), series, props, summary, name)
 
 
-def recording_jobs(result: ScenarioResult, options: RunOptions) -> list[RecordingJob]:
-    """The jobs of a run's recorded flights (``result.record``)."""
+def run_properties(name: str, options: RunOptions) -> dict[str, Any]:
+    """The properties every flight of a run ``flightsim fly NAME`` carries (the verdict comes at the end)."""
     from .replay import scenario_replay_properties
 
-    summary = result.markdown()
     extra = {**options.extra, "plant": options.plant}
-    base = {"scenario": result.name, "command": f"flightsim fly {result.name}", "passed": result.passed,
-            **scenario_replay_properties(result.name, options.quick, extra)}
+    return {"scenario": name, "command": f"flightsim fly {name}",
+            **scenario_replay_properties(name, options.quick, extra)}
+
+
+def recording_jobs(result: ScenarioResult, options: RunOptions) -> list[RecordingJob]:
+    """The jobs of a finished run's recorded flights (``result.record``), summary and verdict in."""
+    base = {**run_properties(result.name, options), "passed": result.passed}
+    summary = result.markdown()
     return [recording_job(rf, f"{result.name}: {rf.label}", base, summary) for rf in result.record]
 
 
@@ -128,52 +145,92 @@ def _start(job: RecordingJob, path: Path | None, spawn: bool, connect: str | Non
     return rec
 
 
-def write_jobs(jobs: Sequence[RecordingJob], target: Path | None, spawn: bool = False,
-               connect: str | None = None) -> tuple[list[str], list[str]]:
-    """Write the jobs to ``target`` (merged) and/or a viewer; returns (files written, notes)."""
-    written: list[str] = []
-    notes: list[str] = []
-    tmpdir = Path(tempfile.mkdtemp(prefix="flightsim-rrd-")) if target is not None else None
-    try:
-        files = []
-        recorders = []
+class FlightWriter:
+    """The recordings of one run's flights, where Rerun is: each begun when its job arrives (on a
+    recorder thread of its own, so they are written side by side), all closed, ordered and placed
+    at ``target`` (merged) by :meth:`finish`.
+
+    Parameters
+    ----------
+    target : Path or None
+        The file (None: only a viewer).
+    spawn, connect
+        A viewer to send them to as well (see :class:`flightsim.recording.Recorder`).
+    """
+
+    def __init__(self, target: Path | None, spawn: bool = False, connect: str | None = None) -> None:
+        self.target = None if target is None else Path(target)
+        self.connect = connect
+        self.notes: list[str] = []
+        self._tmpdir = Path(tempfile.mkdtemp(prefix="flightsim-rrd-")) if target is not None else None
+        self._open: dict[int, tuple[Any, Path | None]] = {}
         # the live flights started the viewer (options.live): these join it, or start it if none did
-        spawn_first = spawn and not _viewer_up()
-        viewer = spawn and not spawn_first
-        try:  # the flights are recorded side by side, each on its own thread (Rerun's waits overlap)
-            for k, job in enumerate(jobs):
-                path = None if tmpdir is None else tmpdir / f"{k:02d}.rrd"
-                sp = spawn_first and k == 0
-                con = connect if connect is not None else ("default" if viewer else None)
-                if path is None and con is None and not sp:
-                    continue
-                recorders.append(_start(job, path, sp, con))
-                if sp:  # the later ones connect once it listens (if it started: a display is needed)
-                    recorders[-1].wait()
-                    viewer = _viewer_up()
-                    if not viewer:
-                        notes.append("the Rerun viewer did not start (no display?): recorded to the file "
-                                     "only")
-                if path is not None:
-                    files.append(path)
-        finally:
+        self._spawn_first = spawn and not _viewer_up()
+        self._viewer = spawn and not self._spawn_first
+
+    def add(self, key: int, job: RecordingJob) -> None:
+        """Begin flight ``key``'s recording (its rows are written on its thread)."""
+        if key in self._open:
+            raise ValueError(f"flight {key} of this run was recorded already")
+        path = None if self._tmpdir is None else self._tmpdir / f"{key:03d}.rrd"
+        sp = self._spawn_first
+        con = self.connect if self.connect is not None else ("default" if self._viewer else None)
+        if path is None and con is None and not sp:
+            return
+        self._open[key] = (_start(job, path, sp, con), path)
+        if sp:  # the later ones connect once it listens (if it started: a display is needed)
+            self._spawn_first = False
+            self._open[key][0].wait()
+            self._viewer = _viewer_up()
+            if not self._viewer:
+                self.notes.append("the Rerun viewer did not start (no display?): recorded to the file only")
+
+    def finish(self, order: Sequence[int] | None = None, summary: str | None = None,
+               properties: Mapping[str, Any] | None = None) -> tuple[list[str], list[str]]:
+        """Send ``summary`` and ``properties`` to every recording, close them all, then place the
+        files of ``order`` (default: every one, in the order added) at the target.
+        Returns (files written, notes)."""
+        try:
             errors = []
-            for rec in recorders:
+            for rec, _ in self._open.values():
+                try:
+                    if summary is not None:
+                        rec.log_summary_markdown(summary)
+                    if properties:
+                        rec.set_properties(dict(properties))
+                except Exception as exc:  # close them all, then report the first failure
+                    errors.append(exc)
                 try:
                     rec.close()
-                except Exception as exc:  # close them all, then report the first failure
+                except Exception as exc:
                     errors.append(exc)
             if errors:
                 raise errors[0]
-        if target is None or not files:
-            return written, notes
-        placed, merged = place_files(files, target)
-        if not merged:
-            notes.append("rerun rrd merge unavailable: one recording file per flight")
-        return [str(f) for f in placed], notes
-    finally:
-        if tmpdir is not None:
-            shutil.rmtree(tmpdir, ignore_errors=True)
+            keys = list(self._open) if order is None else [k for k in order if k in self._open]
+            files = [p for p in (self._open[k][1] for k in keys) if p is not None]
+            if self.target is None or not files:
+                return [], self.notes
+            placed, merged = place_files(files, self.target)
+            if not merged:
+                self.notes.append("rerun rrd merge unavailable: one recording file per flight")
+            return [str(f) for f in placed], self.notes
+        finally:
+            self._open = {}
+            if self._tmpdir is not None:
+                shutil.rmtree(self._tmpdir, ignore_errors=True)
+
+
+def write_jobs(jobs: Sequence[RecordingJob], target: Path | None, spawn: bool = False,
+               connect: str | None = None) -> tuple[list[str], list[str]]:
+    """Write the jobs to ``target`` (merged) and/or a viewer; returns (files written, notes)."""
+    writer = FlightWriter(target, spawn, connect)
+    try:
+        for k, job in enumerate(jobs):
+            writer.add(k, job)
+    except BaseException:
+        writer.finish()  # what was begun is closed (and kept) before the error goes on
+        raise
+    return writer.finish()
 
 
 def place_files(files: Sequence[Path], target: Path) -> tuple[list[Path], bool]:
@@ -194,28 +251,98 @@ def place_files(files: Sequence[Path], target: Path) -> tuple[list[Path], bool]:
     return out, False
 
 
-def write_recording(result: ScenarioResult, options: RunOptions,
-                    process: RecordingProcess | None = None) -> list[Path]:
-    """Record ``result.record`` into ``options.rrd`` (merged) and/or the viewer the options name.
+class RunRecording:
+    """The recording of one scenario run, written while the run goes on.
 
-    With a live ``process`` (and no viewer) the files are written there; otherwise here.
-    When merging is not possible, the flights stay in separate files named ``<stem>-<n>.rrd``
-    beside the target. Returns the files written.
+    :meth:`add` hands over a flight the moment it is flown: with a live ``process`` (and no
+    viewer) it is pickled to it on a thread and written there while this process flies on;
+    otherwise it is kept and written here by :meth:`finish`. :meth:`finish` sends the summary
+    and the verdict, and returns the files. A process that stopped is replaced by this one (the
+    flights are written here); one that ran and failed raises its error.
     """
-    jobs = recording_jobs(result, options)
-    target = options.rrd
-    files = None
-    if process is not None and process.alive and not options.live:
+
+    def __init__(self, name: str, options: RunOptions, process: RecordingProcess | None = None) -> None:
+        self.name = name
+        self.options = options
+        self.process = process if process is not None and process.alive and not options.live else None
+        self.flights: list[RecordedFlight] = []
+        self._keys: dict[int, int] = {}
+        self._posted: list[Future] = []
+        self._id = uuid.uuid4().hex
+        self._base = run_properties(name, options)
+        self.finished = False
+
+    def add(self, rf: RecordedFlight) -> None:
+        """Hand over one recorded flight (again: nothing more)."""
+        if id(rf) in self._keys:
+            return
+        key = self._keys[id(rf)] = len(self.flights)
+        self.flights.append(rf)
+        if self.process is not None and self.process.alive:
+            job = recording_job(rf, f"{self.name}: {rf.label}", self._base)
+            self._posted.append(self.process.post(_child_add, self._id, self.options.rrd, key, job))
+
+    def finish(self, flights: Sequence[RecordedFlight], summary: str,
+               properties: Mapping[str, Any]) -> tuple[list[Path], list[str]]:
+        """Record ``flights`` (in this order; those not handed over yet are now) with the run's
+        summary and final properties; returns (files written, notes)."""
+        self.finished = True
+        for rf in flights:
+            self.add(rf)
+        notes = []
+        if self.process is not None:
+            try:
+                for fut in self._posted:
+                    fut.result()
+                order = [self._keys[id(rf)] for rf in flights]
+                files, more = self.process.call(_child_finish, self._id, self.options.rrd, order, summary,
+                                                dict(properties))
+                return [Path(f) for f in files], more
+            except RecordingError as exc:
+                if self.process.alive:  # it ran and failed: the same would fail here
+                    raise
+                notes.append(f"the recording process stopped ({exc}); recorded in this one")
+        base = {**self._base, **properties}
+        jobs = [recording_job(rf, f"{self.name}: {rf.label}", base, summary) for rf in flights]
+        files, more = write_jobs(jobs, self.options.rrd, self.options.spawn, self.options.connect)
+        return [Path(f) for f in files], notes + more
+
+
+# ----------------------------------------------------------------------- the recording process
+#: the runs being recorded in the recording process (run id -> writer)
+_WRITERS: dict[str, FlightWriter] = {}
+
+
+def _child_add(run_id: str, target: Path | None, key: int, job: RecordingJob) -> None:
+    w = _WRITERS.get(run_id)
+    if w is None:
+        w = _WRITERS[run_id] = FlightWriter(target)
+    w.add(key, job)
+
+
+def _child_finish(run_id: str, target: Path | None, order: Sequence[int], summary: str,
+                  properties: Mapping[str, Any]) -> tuple[list[str], list[str]]:
+    w = _WRITERS.pop(run_id, None)
+    if w is None:
+        return [], []
+    return w.finish(order, summary, properties)
+
+
+def _child_open(run_id: str) -> list[int]:
+    """The flights of a run being written there (a diagnostic: what :meth:`RunRecording.add` began)."""
+    w = _WRITERS.get(run_id)
+    return [] if w is None else sorted(w._open)
+
+
+def _finish_all(reason: str) -> None:
+    """The parent stopped before finishing its runs: keep what they recorded, marked so."""
+    while _WRITERS:
+        _, w = _WRITERS.popitem()
         try:
-            files, notes = process.call(write_jobs, jobs, target)
-        except RecordingError as exc:
-            if process.alive:  # it ran and failed: the same would fail here
-                raise
-            result.notes.append(f"the recording process stopped ({exc}); recorded in this one")
-    if files is None:
-        files, notes = write_jobs(jobs, target, options.spawn, options.connect)
-    result.notes.extend(notes)
-    return [Path(f) for f in files]
+            w.finish(properties={"run": reason})
+        except Exception as exc:  # noqa: BLE001 (the parent is gone: stderr is all there is)
+            print(f"flightsim: the recording of {w.target} failed: {type(exc).__name__}: {exc}",
+                  file=sys.stderr)
 
 
 class RecordingError(RuntimeError):
@@ -226,8 +353,10 @@ class RecordingProcess:
     """A second Python process that imports Rerun now and writes recordings when asked.
 
     Rerun's import (about half a second) then happens on the other core while this process
-    flies. :meth:`call` sends a module-level function and its (picklable) arguments and
-    returns its result, or raises :class:`RecordingError` with the error it raised there.
+    flies. :meth:`post` sends a module-level function and its (picklable) arguments and returns
+    a :class:`~concurrent.futures.Future` of its result at once (the pickling and the pipe are a
+    thread's work, in call order); :meth:`call` waits for it. A failure there is a
+    :class:`RecordingError` with the error it raised.
     The process is ``python -m flightsim.scenario_recording`` (pickles over its stdin and
     stdout), not a multiprocessing child: that would import the caller's ``__main__`` again,
     which a user's script without a main guard does not survive.
@@ -236,30 +365,66 @@ class RecordingProcess:
     def __init__(self) -> None:
         self._proc = subprocess.Popen([sys.executable, "-m", "flightsim.scenario_recording"],
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        self._gone: str | None = None
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._pipe, name="flightsim-recording-pipe", daemon=True)
+        self._thread.start()
 
     @property
     def alive(self) -> bool:
-        return self._proc.poll() is None
+        return self._gone is None and self._proc.poll() is None
+
+    def _pipe(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            fn, args, kwargs, fut = item
+            if self._gone is not None:
+                fut.set_exception(RecordingError(self._gone))
+                continue
+            try:
+                msg = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+            except Exception as exc:
+                fut.set_exception(RecordingError(f"cannot be sent: {type(exc).__name__}: {exc}"))
+                continue
+            try:
+                _send(self._proc.stdin, msg)
+                ok, value = pickle.loads(_receive(self._proc.stdout))
+            except (OSError, EOFError, ValueError) as exc:
+                self._gone = f"the recording process went away ({type(exc).__name__}: {exc})"
+                fut.set_exception(RecordingError(self._gone))
+                continue
+            if ok:
+                fut.set_result(value)
+            else:
+                fut.set_exception(RecordingError(value))
+
+    def post(self, fn, *args, **kwargs) -> Future:
+        """Run ``fn(*args, **kwargs)`` there, after what was posted before; returns its future."""
+        fut: Future = Future()
+        if self._thread.is_alive():
+            self._queue.put((fn, args, kwargs, fut))
+        else:
+            fut.set_exception(RecordingError("the recording process was closed"))
+        return fut
 
     def call(self, fn, *args, **kwargs):
-        msg = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
-        try:
-            _send(self._proc.stdin, msg)
-            ok, value = pickle.loads(_receive(self._proc.stdout))
-        except (OSError, EOFError) as exc:
-            raise RecordingError(f"the recording process went away ({type(exc).__name__}: {exc})") from None
-        if not ok:
-            raise RecordingError(value)
-        return value
+        """Run ``fn(*args, **kwargs)`` there and return its result."""
+        return self.post(fn, *args, **kwargs).result()
 
     def close(self) -> None:
+        """Wait for what was posted, then stop the process (it keeps what a run left unfinished)."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
         try:
             _send(self._proc.stdin, b"")
             self._proc.stdin.close()
-        except OSError:
+        except (OSError, ValueError):
             pass
         try:
-            self._proc.wait(timeout=30.0)
+            self._proc.wait(timeout=60.0)
         except subprocess.TimeoutExpired:
             self._proc.kill()
             self._proc.wait()
@@ -270,6 +435,47 @@ class RecordingProcess:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+_prestarted: list[RecordingProcess] = []
+
+
+def prestart() -> None:
+    """Start a recording process now, for the next run that records to a file to take
+    (:func:`take_prestarted`): the command line does this before it imports the scenario, so
+    Rerun is imported by the time the first flight lands. Unused, it is closed at exit."""
+    if _prestarted:
+        return
+    p = start_process()
+    if p is not None:
+        _prestarted.append(p)
+        atexit.register(_close_prestarted)
+
+
+def start_process() -> RecordingProcess | None:
+    """A new recording process; None when ``FLIGHTSIM_RECORD_IN_PROCESS=1`` asks for none or
+    it cannot start (the recording is then written in this process)."""
+    if os.environ.get("FLIGHTSIM_RECORD_IN_PROCESS") == "1":
+        return None
+    try:
+        return RecordingProcess()
+    except (OSError, RuntimeError):
+        return None
+
+
+def take_prestarted() -> RecordingProcess | None:
+    """The process :func:`prestart` started (once; None when there is none or it died)."""
+    while _prestarted:
+        p = _prestarted.pop()
+        if p.alive:
+            return p
+        p.close()
+    return None
+
+
+def _close_prestarted() -> None:
+    while _prestarted:
+        _prestarted.pop().close()
 
 
 def _send(stream, payload: bytes) -> None:
@@ -290,7 +496,12 @@ def _receive(stream) -> bytes:
 
 
 def _serve(inp, out) -> None:
-    """The recording process: import Rerun at once, then run what is sent until told to stop."""
+    """The recording process: import Rerun at once, then run what is sent until told to stop.
+
+    Ctrl-C is the parent's to handle (it finishes its run's recording, then stops this one).
+    If the parent goes away mid-run, the runs it left are closed and placed all the same.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         import rerun  # noqa: F401  (the point of the process: imported while the parent flies)
         import rerun.blueprint  # noqa: F401
@@ -302,10 +513,12 @@ def _serve(inp, out) -> None:
         try:
             msg = _receive(inp)
         except (EOFError, OSError):
+            _finish_all("the run stopped before it ended")
             return
-        if not msg:  # every file was closed when its call returned: skip the slow teardown
+        if not msg:
+            _finish_all("the run stopped before it ended")
             out.flush()
-            os._exit(0)
+            os._exit(0)  # every file is closed: skip the slow teardown
         try:
             fn, args, kwargs = pickle.loads(msg)
             res = (True, fn(*args, **kwargs))
@@ -318,6 +531,7 @@ def _serve(inp, out) -> None:
         try:
             _send(out, reply)
         except OSError:
+            _finish_all("the run stopped before it ended")
             return
 
 
@@ -363,6 +577,9 @@ def merge_recordings(files: Sequence[Path], target: Path) -> bool:
 
 
 if __name__ == "__main__":  # the RecordingProcess: stdout carries the replies, prints go to stderr
+    # served by the module under its own name, where the functions sent (pickled by name) keep their state
+    from flightsim.scenario_recording import _serve as _serve_here
+
     _reply = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
-    _serve(sys.stdin.buffer, _reply)
+    _serve_here(sys.stdin.buffer, _reply)

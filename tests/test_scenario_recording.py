@@ -1,15 +1,26 @@
-"""A scenario's recording: written by a second process (Rerun imported there while the run
-flies), identical to one written in process; failures there come back as clear errors."""
+"""A scenario's recording: written by a second process (Rerun imported there, each flight
+written while the run flies on), identical to one written in process; failures there come back
+as clear errors; a run that stops or fails, or a parent that dies, still leaves what was flown."""
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
 from flightsim.replay import open_recordings
-from flightsim.scenario import RunOptions, get
-from flightsim.scenario_recording import RecordingError, RecordingProcess, recording_jobs, write_jobs
+from flightsim.scenario import RunOptions, Scenario, get
+from flightsim.scenario_recording import (
+    RecordingError,
+    RecordingProcess,
+    RunRecording,
+    _child_open,
+    recording_jobs,
+    write_jobs,
+)
 
 
 def _series(path):
@@ -91,14 +102,103 @@ def test_spawn_without_a_display_still_writes_the_file(tmp_path):
 
 
 def test_a_recording_process_that_died_is_replaced_by_this_one(f86_quick, tmp_path):
-    from flightsim.scenario_recording import write_recording
-
-    result, opts, _ = f86_quick
+    result, _, _ = f86_quick
+    out = tmp_path / "fallback.rrd"
     p = RecordingProcess()
+    rec = RunRecording(result.name, RunOptions(quick=True, rrd=out), p)
+    rec.add(result.record[0])  # sent there, then the process dies with it half written
     p._proc.kill()
     p._proc.wait()
-    out = tmp_path / "fallback.rrd"
-    files = write_recording(result, RunOptions(quick=True, rrd=out), p)
+    files, notes = rec.finish(result.record, result.markdown(), {"passed": result.passed})
     p.close()
+    assert files == [out] and any("recording process stopped" in n for n in notes)
+    got = [r for r in open_recordings(out) if r.properties["kind"] == "scenario"]
+    assert sorted(r.properties["flight"] for r in got) == sorted(rf.label for rf in result.record)
+
+
+def test_flights_are_written_there_while_the_run_goes_on(f86_quick, tmp_path):
+    """A flight handed over is begun in the recording process at once, not when the run ends;
+    the verdict and summary sent at the end reach every flight's recording."""
+    result, _, _ = f86_quick
+    out = tmp_path / "early.rrd"
+    with RecordingProcess() as p:
+        rec = RunRecording(result.name, RunOptions(quick=True, rrd=out), p)
+        rec.add(result.record[0])
+        rec.add(result.record[1])
+        rec.add(result.record[0])  # again: nothing more
+        assert p.call(_child_open, rec._id) == [0, 1]
+        assert not out.exists()
+        files, _ = rec.finish(result.record[:2], "# the summary", {"passed": True})
+        assert p.call(_child_open, rec._id) == []
     assert files == [out]
-    assert len([r for r in open_recordings(out) if r.properties["kind"] == "scenario"]) == len(result.record)
+    got = [r for r in open_recordings(out) if r.properties["kind"] == "scenario"]
+    assert sorted(r.properties["flight"] for r in got) == sorted(rf.label for rf in result.record[:2])
+    assert all(r.properties["passed"] == "true" and r.texts["/summary"] == "# the summary" for r in got)
+
+
+class _Stops(Scenario):
+    """Records the flights it is given, then stops with ``exc``."""
+
+    name = "stops-midway"
+    title = "stops midway"
+
+    def __init__(self, flights, exc):
+        self.flights, self.exc = flights, exc
+
+    def run(self, options):
+        res = self.new_result()
+        for rf in self.flights:
+            res.record_flight(rf.label, rf.flight, rf.channels, rf.baseline)
+        raise self.exc
+
+
+@pytest.mark.parametrize("where", ["process", "here"])
+def test_a_run_stopped_by_ctrl_c_keeps_what_it_recorded(f86_quick, tmp_path, monkeypatch, where):
+    result, _, _ = f86_quick
+    if where == "here":
+        monkeypatch.setenv("FLIGHTSIM_RECORD_IN_PROCESS", "1")
+    out = tmp_path / "stopped.rrd"
+    with pytest.raises(KeyboardInterrupt):
+        _Stops(result.record[:2], KeyboardInterrupt()).execute(RunOptions(quick=True, rrd=out))
+    got = [r for r in open_recordings(out) if r.properties["kind"] == "scenario"]
+    assert sorted(r.properties["flight"] for r in got) == sorted(rf.label for rf in result.record[:2])
+    assert all(r.properties["passed"] == "false" and r.properties["run"] == "stopped by KeyboardInterrupt"
+               and r.properties["status"] == "completed" for r in got)
+    assert "The run was stopped" in got[0].texts["/summary"]
+
+
+def test_a_run_that_fails_keeps_what_it_recorded(f86_quick, tmp_path):
+    result, _, _ = f86_quick
+    out = tmp_path / "failed.rrd"
+    r = _Stops(result.record[:1], RuntimeError("boom")).execute(RunOptions(quick=True, rrd=out))
+    assert r.error == "RuntimeError: boom" and r.recording == [str(out)]
+    (got,) = [x for x in open_recordings(out) if x.properties["kind"] == "scenario"]
+    assert got.properties["run"] == "failed: RuntimeError: boom" and got.properties["passed"] == "false"
+    assert "**The run failed**: RuntimeError: boom" in got.texts["/summary"]
+
+
+def test_the_recording_outlives_a_parent_that_dies(tmp_path):
+    """The parent killed mid-run (no Ctrl-C handler ran): the recording process still closes and
+    places what it was sent."""
+    out = tmp_path / "orphan.rrd"
+    script = tmp_path / "dies.py"
+    script.write_text(
+        "import os, sys\n"
+        "from pathlib import Path\n"
+        "from flightsim.scenario import RunOptions, get\n"
+        "from flightsim.scenario_recording import RecordingProcess, RunRecording, _child_open\n"
+        "res = get('f86-glidepath-airspeed').execute(RunOptions(quick=True))\n"
+        "p = RecordingProcess()\n"
+        f"rec = RunRecording(res.name, RunOptions(quick=True, rrd=Path({str(out)!r})), p)\n"
+        "rec.add(res.record[0])\n"
+        "assert p.call(_child_open, rec._id) == [0]\n"
+        "os._exit(3)\n")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 3, proc.stderr
+    deadline = time.monotonic() + 60
+    while not out.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(0.5)  # the move is atomic; let the process exit
+    (got,) = [r for r in open_recordings(out) if r.properties["kind"] == "scenario"]
+    assert got.properties["run"] == "the run stopped before it ended"
+    assert got.properties["status"] == "completed"

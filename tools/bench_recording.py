@@ -175,10 +175,19 @@ def measure_cli(seconds: float, repeats: int) -> dict:
                 subprocess.run(base + extra, cwd=tmp, check=False, capture_output=True)
 
             run(["--no-rrd"])
-            m = medians({"without": lambda run=run: run(["--no-rrd"]),
-                         "with": lambda run=run: run(["--rrd", "f.rrd"])}, repeats)
-            out[key] = {"command": " ".join(["flightsim"] + base[3:]), "without_s": m["without"],
-                        "with_s": m["with"], "overhead_percent": 100.0 * (m["with"] / m["without"] - 1.0)}
+            pairs = []
+            for _ in range(repeats):  # interleaved: the machine's drift hits both alike
+                t0 = time.perf_counter()
+                run(["--no-rrd"])
+                t1 = time.perf_counter()
+                run(["--rrd", "f.rrd"])
+                pairs.append((t1 - t0, time.perf_counter() - t1))
+            without = float(np.median([p[0] for p in pairs]))
+            with_ = float(np.median([p[1] for p in pairs]))
+            out[key] = {"command": " ".join(["flightsim"] + base[3:]), "without_s": without,
+                        "with_s": with_, "overhead_percent": 100.0 * (with_ / without - 1.0),
+                        "paired_overhead_percent": 100.0 * float(np.median([b / a - 1.0 for a, b in pairs])),
+                        "runs": repeats}
     return out
 
 
@@ -192,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="simulated time per streamed chunk, s (default: the file recorder's, "
                          "flightsim.streaming.FILE_CHUNK_S)")
     ap.add_argument("--cli", action="store_true", help="also time whole commands (simulate, fly)")
+    ap.add_argument("--cli-repeats", type=int, default=None,
+                    help="interleaved runs of each whole command (default: repeats/2, 3 to 7)")
     a = ap.parse_args(argv)
     from flightsim.streaming import FILE_CHUNK_S
 
@@ -200,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     res = {"seconds": seconds, "repeats": repeats, "chunk_s": chunk,
            "flights": measure(seconds, repeats, chunk)}
     if a.cli:
-        res["cli"] = measure_cli(seconds, max(3, min(7, repeats // 2)))
+        res["cli"] = measure_cli(seconds, a.cli_repeats or max(3, min(7, repeats // 2)))
     if a.json:
         print(json.dumps(res, indent=2))
         return 0
@@ -215,8 +226,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  after: recorded once the flight is over; streamed: recorded from a thread while it flies "
           f"({chunk:g} s chunks), until the file is closed")
     for c in res.get("cli", {}).values():
-        print(f"  {c['command']} (whole command, medians): {c['without_s']:.3f} s without, "
-              f"{c['with_s']:.3f} s with a recording ({c['overhead_percent']:+.1f}%)")
+        print(f"  {c['command']} (whole command, medians of {c['runs']}): {c['without_s']:.3f} s without, "
+              f"{c['with_s']:.3f} s with a recording ({c['overhead_percent']:+.1f}%; median of the "
+              f"interleaved pairs' ratios {c['paired_overhead_percent']:+.1f}%)")
     return 0
 
 
