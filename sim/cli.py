@@ -19,7 +19,7 @@ from . import __version__
 
 #: modules that add subcommands through ``register(subparsers)``, if present
 _PLUGGED = ("flightsim.cli_trim", "flightsim.cli_jsbsim", "flightsim.cli_fly", "flightsim.cli_nesc",
-            "flightsim.cli_replay", "flightsim.autopilots.base", "flightsim.identify")
+            "flightsim.cli_replay", "flightsim.cli_autopilots", "flightsim.identify")
 #: design methods: (subcommand, module with add_arguments(parser) and run(plant, args))
 _DESIGNS = (
     ("falb-wolovich", "flightsim.autopilots.falb_wolovich"),
@@ -179,8 +179,12 @@ def _simulate_and_report(args, path, spawn, connect, process) -> int:
 
 
 # --- design -----------------------------------------------------------------------
-def _add_design(sub) -> None:
+def _add_design(sub, methods: bool = True) -> None:
+    """Add ``design METHOD``; ``methods=False`` adds only the command's name and help (its method
+    modules import python-control, about a second, which no other command needs to parse)."""
     p = sub.add_parser("design", help="design a decoupling controller from a linear plant file")
+    if not methods:
+        return
     dsub = p.add_subparsers(dest="method", metavar="METHOD")
     dsub.required = True
     for name, modname in _DESIGNS:
@@ -221,8 +225,12 @@ def _json_default(o):
     return str(o)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``flightsim`` argument parser with every available subcommand."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``flightsim`` argument parser with every available subcommand.
+
+    ``command``: the subcommand about to be parsed, when known; for any but ``design`` the
+    design methods are not imported (see :func:`_add_design`).
+    """
     ap = argparse.ArgumentParser(
         prog="flightsim",
         description="Nonlinear 6-DOF flight simulation for designing and proving decoupling autopilots.",
@@ -260,7 +268,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_recording_arguments(s)
     s.set_defaults(func=_cmd_simulate)
 
-    _add_design(sub)
+    _add_design(sub, methods=command in (None, "design"))
     for modname in _PLUGGED:
         try:
             mod = importlib.import_module(modname)
@@ -272,17 +280,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    from .autopilots.plant import PlantFileError
     from .model import AircraftFileError
 
-    ap = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    ap = build_parser(next((w for w in argv if not w.startswith("-")), None))
     args = ap.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (CliError, AircraftFileError, PlantFileError) as exc:
+    except (CliError, AircraftFileError) as exc:
         print(f"flightsim: error: {exc}", file=sys.stderr)
         return 2
-    except (KeyError, ValueError) as exc:
+    except (KeyError, ValueError) as exc:  # a PlantFileError too (a ValueError: its import costs a second)
         msg = exc.args[0] if exc.args else str(exc)
         print(f"flightsim: error: {msg}", file=sys.stderr)
         return 2

@@ -345,8 +345,10 @@ def test_registry_builtins_and_entry_points(tmp_path, monkeypatch):
 
 
 def test_cli_autopilots_list(capsys):
+    from flightsim import cli_autopilots
+
     ap = argparse.ArgumentParser()
-    base.register(ap.add_subparsers(dest="cmd"))
+    cli_autopilots.register(ap.add_subparsers(dest="cmd"))
     args = ap.parse_args(["autopilots", "list", "--json"])
     assert args.func(args) == 0
     listed = json.loads(capsys.readouterr().out)

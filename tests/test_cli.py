@@ -59,3 +59,21 @@ def test_bad_aircraft_file_exits_2(tmp_path):
     r = _run(["aircraft", "show", str(bad)], tmp_path)
     assert r.returncode == 2
     assert "bad.toml: key 'mass.mass'" in r.stderr
+
+
+def test_parsing_a_command_does_not_import_python_control():
+    """Only ``design`` needs its method modules to parse (they import python-control, about a
+    second); every other command's parser is built without them, and the design methods are
+    all there when ``design`` is asked for."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from flightsim.cli import build_parser\n"
+            "build_parser('simulate').parse_args(['simulate', 'f86'])\n"
+            "build_parser('fly').parse_args(['fly', 'x15-lateral-decoupling'])\n"
+            "assert 'control' not in sys.modules, 'python-control was imported'\n"
+            "ap = build_parser('design')\n"
+            "assert ap.parse_args(['design', 'falb-wolovich', '--plant', 'p.toml']).method == 'falb-wolovich'\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
