@@ -3,6 +3,8 @@
 import hashlib
 import os
 import shutil
+import sys
+from importlib import metadata
 from pathlib import Path
 
 __version__ = "0.1.0"
@@ -33,15 +35,20 @@ def _set_numba_cache_dir() -> None:
     compiled loop in one module that inlines the kernel of another would keep a
     stale kernel. Hashing the whole package's source into the cache folder
     makes any change recompile everything once. A user's NUMBA_CACHE_DIR wins.
+
+    The folder goes to numba through ``NUMBA_CACHE_DIR`` (read when numba is imported), so
+    importing flightsim does not import numba (0.2 s): a command that never compiles, and the
+    recording process a command starts first thing, do without it. If numba was imported
+    before flightsim, its configuration is set instead.
     """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is a hard dependency
+        version = metadata.version("numba")
+    except metadata.PackageNotFoundError:  # pragma: no cover - numba is a hard dependency
         return
     here = Path(__file__).parent
-    h = hashlib.sha256(numba.__version__.encode())
+    h = hashlib.sha256(version.encode())
     for f in sorted(here.glob("*.py")):
         src = f.read_bytes()
         if b"numba" in src:  # only the modules that compile kernels
@@ -59,7 +66,10 @@ def _set_numba_cache_dir() -> None:
                 shutil.rmtree(p, ignore_errors=True)
     except OSError:
         return  # unwritable home: numba falls back to __pycache__
-    numba.config.CACHE_DIR = str(folder)
+    if "numba" in sys.modules:
+        sys.modules["numba"].config.CACHE_DIR = str(folder)
+    else:
+        os.environ["NUMBA_CACHE_DIR"] = str(folder)
 
 
 _set_numba_cache_dir()

@@ -13,6 +13,7 @@ import json
 import math
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from . import __version__
@@ -140,9 +141,9 @@ def _cmd_simulate(args) -> int:
     path, spawn, connect = recording_target(args, os.path.splitext(os.path.basename(args.aircraft))[0])
     process = None
     if path is not None and not spawn and connect is None:  # Rerun's import there overlaps the flight
-        from .scenario_recording import start_process
+        from .scenario_recording import start_process, take_prestarted
 
-        process = start_process()
+        process = take_prestarted() or start_process()
     try:
         return _simulate_and_report(args, path, spawn, connect, process)
     finally:
@@ -278,12 +279,27 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return ap
 
 
+def _records_to_a_file_only(command: str | None, argv: Sequence[str]) -> bool:
+    """Whether the command line will write a recording file and feed no viewer: ``fly NAME``
+    or ``simulate`` without ``--no-rrd``, ``--spawn``, ``--connect`` or ``--help`` (read off the
+    words before they are parsed: a wrong guess costs an idle process, stopped at exit)."""
+    words = [w for w in argv if not w.startswith("-")]
+    if command not in ("fly", "simulate") or len(words) < 2:
+        return False
+    return not any(w in ("-h", "--help", "--no-rrd", "--spawn") or w.startswith("--connect") for w in argv)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     from .model import AircraftFileError
 
     argv = sys.argv[1:] if argv is None else list(argv)
-    ap = build_parser(next((w for w in argv if not w.startswith("-")), None))
+    command = next((w for w in argv if not w.startswith("-")), None)
+    if _records_to_a_file_only(command, argv):  # Rerun's import there overlaps all of ours
+        from .scenario_recording import prestart
+
+        prestart()
+    ap = build_parser(command)
     args = ap.parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -46,10 +46,6 @@ def _list() -> int:
 def _cmd_fly(args: argparse.Namespace) -> int:
     if not args.name:
         return _list()
-    if _records_to_a_file_only(args):  # Rerun's import, in the recording process, overlaps ours
-        from .scenario_recording import prestart
-
-        prestart()
     scenario = sc.get(args.name)
     parser = argparse.ArgumentParser(prog=f"flightsim fly {scenario.name}", description=scenario.title)
     sc.add_run_arguments(parser)
@@ -64,16 +60,6 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         if k in vars(defaults) and v != getattr(defaults, k):
             setattr(own, k, v)
     return sc.run_and_report(scenario, own)
-
-
-def _records_to_a_file_only(args: argparse.Namespace) -> bool:
-    """Whether ``flightsim fly`` will write a recording file and feed no viewer (read off the
-    words before the scenario's own options are parsed: a wrong guess costs an idle process)."""
-    words = list(args.args)
-    if args.no_rrd or args.spawn or args.connect is not None:
-        return False
-    return not any(w in ("-h", "--help", "--no-rrd", "--spawn") or w.startswith("--connect")
-                   for w in words)
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:

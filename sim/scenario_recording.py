@@ -430,6 +430,17 @@ class RecordingProcess:
             self._proc.wait()
         self._proc.stdout.close()
 
+    def kill(self) -> None:
+        """Stop the process at once (for one that was never sent a run)."""
+        self._queue.put(None)
+        self._proc.kill()
+        self._proc.wait()
+        for stream in (self._proc.stdin, self._proc.stdout):
+            try:
+                stream.close()
+            except OSError:
+                pass
+
     def __enter__(self) -> RecordingProcess:
         return self
 
@@ -474,8 +485,8 @@ def take_prestarted() -> RecordingProcess | None:
 
 
 def _close_prestarted() -> None:
-    while _prestarted:
-        _prestarted.pop().close()
+    while _prestarted:  # never used: it holds nothing, and may still be importing Rerun
+        _prestarted.pop().kill()
 
 
 def _send(stream, payload: bytes) -> None:

@@ -73,7 +73,7 @@ def test_parsing_a_command_does_not_import_python_control():
             "build_parser('simulate').parse_args(['simulate', 'f86'])\n"
             "build_parser('fly').parse_args(['fly', 'x15-lateral-decoupling'])\n"
             "assert 'control' not in sys.modules, 'python-control was imported'\n"
-            "ap = build_parser('design')\n"
-            "assert ap.parse_args(['design', 'falb-wolovich', '--plant', 'p.toml']).method == 'falb-wolovich'\n")
+            "args = build_parser('design').parse_args(['design', 'falb-wolovich', '--plant', 'p.toml'])\n"
+            "assert args.method == 'falb-wolovich'\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
