@@ -516,9 +516,9 @@ class Scenario:
             summary = (f"# {result.title}\n\n**The run failed**: {result.error}\n\n"
                        f"{len(flights)} flight(s) were recorded before it did.")
             props = {"passed": False, "run": f"failed: {result.error}"}
-        if not flights:
+        if not flights and not recording.flights:
             return
-        try:
+        try:  # (flights handed over but then left out of result.record are closed and dropped)
             files, notes = recording.finish(flights, summary, props)
             result.recording = [str(p) for p in files]
             result.notes.extend(notes)
