@@ -244,7 +244,6 @@ class F86GlidepathAirspeed(Scenario):
 
         flights = {}
         amps = {}
-        rec = {}
         for ch in CHANNELS:
             prog.step(f"sizing the {ch} step from its linear prediction")
             probe = self.fly(params, tp, ap, {ch: Step(OPERATIONAL[ch], T_STEP)}, duration, linear=plant)
@@ -262,12 +261,9 @@ class F86GlidepathAirspeed(Scenario):
             self._flight_metrics(res, ch, f, base, amp, pred, radius, checked=True)
             res.flights[f"{ch}_step_operational"] = probe
             self._flight_metrics(res, ch, probe, base, OPERATIONAL[ch], pred, radius, checked=False)
-            rec[ch] = (f, probe)
-            if len(rec) == len(CHANNELS):  # into the recording now, written while we fly on
-                for label, k in (("linear range", 0), ("operational", 1)):
-                    for c in CHANNELS:
-                        res.record_flight(f"{c} step ({label})", rec[c][k],
-                                          {"airspeed": "ft/s", "glide_path": "rad"}, baseline=base)
+            for label, flown in (("linear range", f), ("operational", probe)):  # written while we fly on
+                res.record_flight(f"{ch} step ({label})", flown, {"airspeed": "ft/s", "glide_path": "rad"},
+                                  baseline=base)
 
         if not options.quick:
             prog.step("the printed design (c22 = +7.5...)")
