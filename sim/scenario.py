@@ -471,10 +471,8 @@ class Scenario:
         except BaseException as exc:  # Ctrl-C: what was flown is still recorded, then it goes on
             if recording is not None and recording.flights and not recording.finished:
                 try:
-                    recording.finish(recording.flights, f"# {self.title or self.name}\n\n"
-                                     f"**The run was stopped** ({type(exc).__name__}) after "
-                                     f"{len(recording.flights)} recorded flight(s).",
-                                     {"passed": False, "run": f"stopped by {type(exc).__name__}"})
+                    _finish_broken(recording, self.title or self.name, "was stopped", type(exc).__name__,
+                                   f"stopped by {type(exc).__name__}")
                 except Exception:  # noqa: BLE001 (the interruption is what the caller must see)
                     pass
             raise
@@ -508,18 +506,14 @@ class Scenario:
     def _write_recording(self, result: ScenarioResult, recording) -> None:
         """Finish the run's recording: the flights of ``result.record`` (or, when the run broke,
         the ones it recorded before), the summary and the verdict."""
-        if result.error is None:
-            flights, summary = result.record, result.markdown()
-            props = {"passed": result.passed}
-        else:
-            flights = recording.flights
-            summary = (f"# {result.title}\n\n**The run failed**: {result.error}\n\n"
-                       f"{len(flights)} flight(s) were recorded before it did.")
-            props = {"passed": False, "run": f"failed: {result.error}"}
-        if not flights and not recording.flights:
+        if not result.record and not recording.flights:
             return
         try:  # (flights handed over but then left out of result.record are closed and dropped)
-            files, notes = recording.finish(flights, summary, props)
+            if result.error is None:
+                files, notes = recording.finish(result.record, result.markdown(), {"passed": result.passed})
+            else:
+                files, notes = _finish_broken(recording, result.title, "failed", result.error,
+                                              f"failed: {result.error}")
             result.recording = [str(p) for p in files]
             result.notes.extend(notes)
         except Exception as exc:  # a recording failure must not hide the flight's verdict
@@ -541,6 +535,14 @@ class Scenario:
         except ScenarioError as exc:
             print(f"{self.name}: error: {exc}", file=sys.stderr)
             return 2
+
+
+def _finish_broken(recording, title: str, how: str, why: str, run: str):
+    """Finish the recording of a run that broke off: the flights it recorded, a summary saying
+    so, ``passed = false`` and the ``run`` property; returns (files, notes)."""
+    n = len(recording.flights)
+    summary = f"# {title}\n\n**The run {how}**: {why}\n\n{n} flight(s) were recorded before it did."
+    return recording.finish(recording.flights, summary, {"passed": False, "run": run})
 
 
 # ------------------------------------------------------------------------------ discovery

@@ -88,9 +88,10 @@ class RecordingJob:
     name: str
 
 
-def recording_job(rf: RecordedFlight, name: str, properties: Mapping[str, Any], summary: str | None = None,
-                  max_hz: float = RECORDING_MAX_HZ) -> RecordingJob:
-    """One flight's recording as data: the log kept at ``max_hz``, the channels, the properties."""
+def recording_job(rf: RecordedFlight, scenario: str, properties: Mapping[str, Any],
+                  summary: str | None = None, max_hz: float = RECORDING_MAX_HZ) -> RecordingJob:
+    """One flight's recording as data, named ``"<scenario>: <label>"``: the log kept at
+    ``max_hz``, the channels, the properties."""
     from .simulate import FlightLog
 
     log = rf.flight.log
@@ -105,7 +106,7 @@ def recording_job(rf: RecordedFlight, name: str, properties: Mapping[str, Any], 
     props = {"kind": "scenario", "dt": float(log.meta.get("dt", 0.0)),
              "recorded_every_n_steps": k, "x0": log.X[0], "u0": log.U[0], "flight": rf.label}
     props.update(properties)
-    return RecordingJob(rlog, dict(rf.channels), series, props, summary, name)
+    return RecordingJob(rlog, dict(rf.channels), series, props, summary, f"{scenario}: {rf.label}")
 
 
 def run_properties(name: str, options: RunOptions) -> dict[str, Any]:
@@ -121,7 +122,7 @@ def recording_jobs(result: ScenarioResult, options: RunOptions) -> list[Recordin
     """The jobs of a finished run's recorded flights (``result.record``), summary and verdict in."""
     base = {**run_properties(result.name, options), "passed": result.passed}
     summary = result.markdown()
-    return [recording_job(rf, f"{result.name}: {rf.label}", base, summary) for rf in result.record]
+    return [recording_job(rf, result.name, base, summary) for rf in result.record]
 
 
 def _start(job: RecordingJob, path: Path | None, spawn: bool, connect: str | None):
@@ -279,7 +280,7 @@ class RunRecording:
         key = self._keys[id(rf)] = len(self.flights)
         self.flights.append(rf)
         if self.process is not None and self.process.alive:
-            job = recording_job(rf, f"{self.name}: {rf.label}", self._base)
+            job = recording_job(rf, self.name, self._base)
             self._posted.append(self.process.post(_child_add, self._id, self.options.rrd, key, job))
 
     def finish(self, flights: Sequence[RecordedFlight], summary: str,
@@ -303,7 +304,7 @@ class RunRecording:
                     raise
                 notes.append(f"the recording process stopped ({exc}); recorded in this one")
         base = {**self._base, **properties}
-        jobs = [recording_job(rf, f"{self.name}: {rf.label}", base, summary) for rf in flights]
+        jobs = [recording_job(rf, self.name, base, summary) for rf in flights]
         files, more = write_jobs(jobs, self.options.rrd, self.options.spawn, self.options.connect)
         return [Path(f) for f in files], notes + more
 
