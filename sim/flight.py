@@ -114,26 +114,27 @@ def _law_step(A, B, C, D, r, m, w, e, xc, xcn):
         w[nr + j] = m[j]
     ok = True
     for i in range(e.shape[0]):
-        s1 = 0.0
-        for j in range(nc):
-            s1 += C[i, j] * xc[j]
-        s2 = 0.0
-        for j in range(nw):
-            s2 += D[i, j] * w[j]
-        e[i] = s1 + s2
+        e[i] = _affine_row(C, D, i, xc, w, nc, nw)
         if not np.isfinite(e[i]):
             ok = False
     for i in range(nc):
-        s1 = 0.0
-        for j in range(nc):
-            s1 += A[i, j] * xc[j]
-        s2 = 0.0
-        for j in range(nw):
-            s2 += B[i, j] * w[j]
-        xcn[i] = s1 + s2
+        xcn[i] = _affine_row(A, B, i, xc, w, nc, nw)
     for i in range(nc):
         xc[i] = xcn[i]
     return ok
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _affine_row(M, N, i, x, w, nx, nw):
+    """Row ``i`` of ``M x + N w`` over the first ``nx`` and ``nw`` entries, summed in that order
+    (the order fixes the bits: both flight paths and the linear prediction share it)."""
+    s1 = 0.0
+    for j in range(nx):
+        s1 += M[i, j] * x[j]
+    s2 = 0.0
+    for j in range(nw):
+        s2 += N[i, j] * w[j]
+    return s1 + s2
 
 
 # nogil: a recorder thread sends the rows already flown while the next segment flies
