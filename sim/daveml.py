@@ -68,6 +68,7 @@ __all__ = [
     "SignalResult",
     "StaticShot",
     "VariableDef",
+    "dependency_closure",
     "load_daveml",
     "parse_xml_safely",
 ]
@@ -749,6 +750,18 @@ def _topological_order(deps: Mapping[str, set[str]], rank: Mapping[str, int],
     return order
 
 
+def dependency_closure(deps: Mapping[str, Iterable[str]], roots: Iterable[str]) -> set[str]:
+    """The variables ``roots`` need: themselves and, transitively, what ``deps`` says each uses."""
+    needed: set[str] = set()
+    stack = list(roots)
+    while stack:
+        k = stack.pop()
+        if k not in needed:
+            needed.add(k)
+            stack.extend(deps.get(k, ()))
+    return needed
+
+
 class DaveMLModel:
     """A loaded DAVE-ML model: a dependency-ordered, compiled function of its inputs.
 
@@ -992,13 +1005,7 @@ class DaveMLModel:
         """
         in_idx = [self._input_index(k) for k in inputs]
         out_ids = [self.var_id(k) for k in outputs]
-        needed: set[str] = set()
-        stack = list(out_ids)
-        while stack:
-            k = stack.pop()
-            if k not in needed:
-                needed.add(k)
-                stack.extend(self._deps.get(k, ()))
+        needed = dependency_closure(self._deps, out_ids)
         lacking = [self.variables[k].name for k in needed
                    if self._index[k] in self._required and self._index[k] not in in_idx]
         if lacking:

@@ -57,7 +57,7 @@ import numba
 import numpy as np
 
 from .complex_math import atan2 as _atan2
-from .daveml import DaveMLError, DaveMLModel, parse_xml_safely
+from .daveml import DaveMLError, DaveMLModel, dependency_closure, parse_xml_safely
 from .daveml_math import EXTRAPOLATIONS, OPERATORS, MathMLError, parse_math, references
 
 __all__ = ["Tape", "TapeError", "TapePart", "compile_tape", "required_inputs", "run_tape"]
@@ -556,14 +556,7 @@ def _read_calculations(path: str, mtime_ns: int, size: int) -> dict[str, tuple]:
 def _dependencies(model: DaveMLModel, calcs: dict[str, tuple], outs: Sequence[str]) -> set[str]:
     deps = {k: references(t) for k, t in calcs.items()}
     deps.update({k: {i[0] for i in fn.independent} for k, fn in model.functions.items()})
-    needed: set[str] = set()
-    stack = list(outs)
-    while stack:
-        k = stack.pop()
-        if k not in needed:
-            needed.add(k)
-            stack.extend(deps.get(k, ()))
-    return needed
+    return dependency_closure(deps, outs)
 
 
 def required_inputs(model: DaveMLModel, outputs: Sequence[str]) -> list[str]:
