@@ -23,6 +23,7 @@ import pytest
 from flightsim import dynamics as dyn
 from flightsim import nesc
 from flightsim.autopilots.base import LinearAutopilot, RollSideslipHold
+from flightsim.autopilots.lqi import lqi_law
 from flightsim.earth import dcm_ecef_to_ned, ecef_from_geodetic, get_planet, gravity_ecef
 from flightsim.flight import fly
 from flightsim.linearize import linearize
@@ -246,16 +247,7 @@ def test_autopilots_fly_the_f16(tp):
     small command) and the classical plugin on the Python path."""
     lat = ["beta", "p", "r", "phi"]
     model = linearize(tp, states=lat, inputs=["aileron", "rudder"])
-    A, B = model.A, model.B
-    Cr = np.zeros((2, 4))
-    Cr[0, lat.index("phi")] = 1.0
-    Cr[1, lat.index("beta")] = 1.0
-    Aa = np.block([[A, np.zeros((4, 2))], [-Cr, np.zeros((2, 2))]])
-    Ba = np.vstack([B, np.zeros((2, 2))])
-    K, _, _ = ct.lqr(Aa, Ba, np.diag([10.0, 1.0, 1.0, 10.0, 4.0, 4.0]), np.eye(2))
-    law = ct.ss(np.zeros((2, 2)), np.hstack([np.eye(2), -Cr]), -K[:, 4:],
-                np.hstack([np.zeros((2, 2)), -K[:, :4]]), inputs=["phi_cmd", "beta_cmd"] + lat,
-                outputs=["aileron", "rudder"], states=["i_phi", "i_beta"], name="lqi")
+    law = lqi_law(model, ["phi", "beta"], [10.0, 1.0, 1.0, 10.0], [4.0, 4.0])
     ap = LinearAutopilot(law, rate_hz=100.0, method="zoh")
     amp = 0.1 * DEG
     f = fly(tp.params, tp, ap, {"phi": Step(amp, 0.5)}, duration=10.0, linear=model)

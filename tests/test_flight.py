@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from flightsim import flight as fl
 from flightsim.autopilots.base import Autopilot, LinearAutopilot, RollSideslipHold
+from flightsim.autopilots.lqi import lqi_law
 from flightsim.flight import FlightError, fly
 from flightsim.linearize import linearize
 from flightsim.model import load_aircraft
@@ -51,19 +52,7 @@ def x15():
 
 def lqi(model, rate_hz=100.0, q=(10.0, 1.0, 1.0, 10.0), qi=(4.0, 4.0)) -> LinearAutopilot:
     """LQR with integral action on (phi, beta) from a lateral model with states LAT (any axes)."""
-    A, B = model.A, model.B
-    names = model.states
-    Cr = np.zeros((2, 4))
-    Cr[0, names.index("phi")] = 1.0
-    Cr[1, names.index("beta")] = 1.0
-    Aa = np.block([[A, np.zeros((4, 2))], [-Cr, np.zeros((2, 2))]])
-    Ba = np.vstack([B, np.zeros((2, 2))])
-    K, _, _ = ct.lqr(Aa, Ba, np.diag(list(q) + list(qi)), np.eye(2))
-    Kx, Ki = K[:, :4], K[:, 4:]
-    law = ct.ss(np.zeros((2, 2)), np.hstack([np.eye(2), -Cr]), -Ki,
-                np.hstack([np.zeros((2, 2)), -Kx]),
-                inputs=["phi_cmd", "beta_cmd"] + names, outputs=["aileron", "rudder"],
-                states=["i_phi", "i_beta"], name="lqi")
+    law = lqi_law(model, ["phi", "beta"], q, qi)
     return LinearAutopilot(law, rate_hz=rate_hz, method="zoh")
 
 

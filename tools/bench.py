@@ -68,8 +68,8 @@ def f86_setup(rate_hz: float):
     with integrators on the airspeed and flight-path errors; it reads the airspeed
     transducer (``airspeed``, 0.2 s lag) for V.
     """
-    import control as ct
     from flightsim.autopilots.base import LinearAutopilot
+    from flightsim.autopilots.lqi import lqi_law
     from flightsim.linearize import linearize
     from flightsim.model import load_aircraft
     from flightsim.params import build
@@ -79,17 +79,9 @@ def f86_setup(rate_hz: float):
     params = build(load_aircraft("f86"))
     tp = trim(params, **F86_CONDITION)
     lon = linearize(tp, states=["V", "alpha", "q", "theta"], inputs=["elevator", "throttle"])
-    n = lon.states
-    cr = np.zeros((2, 4))
-    cr[0, n.index("V")] = 1.0
-    cr[1, n.index("theta")], cr[1, n.index("alpha")] = 1.0, -1.0
-    aa = np.block([[lon.A, np.zeros((4, 2))], [-cr, np.zeros((2, 2))]])
-    ba = np.vstack([lon.B, np.zeros((2, 2))])
-    k, _, _ = ct.lqr(aa, ba, np.diag([1e-2, 10.0, 10.0, 10.0, 1e-2, 10.0]), np.diag([10.0, 1.0]))
-    meas = ["airspeed" if s == "V" else s for s in n]
-    law = ct.ss(np.zeros((2, 2)), np.hstack([np.eye(2), -cr]), -k[:, 4:],
-                np.hstack([np.zeros((2, 2)), -k[:, :4]]), inputs=["airspeed_cmd", "gamma_cmd", *meas],
-                outputs=["elevator", "throttle"], name="f86-lqi")
+    law = lqi_law(lon, {"airspeed": {"V": 1.0}, "gamma": {"theta": 1.0, "alpha": -1.0}},
+                  [1e-2, 10.0, 10.0, 10.0], [1e-2, 10.0], [10.0, 1.0],
+                  measured=["airspeed" if s == "V" else s for s in lon.states], name="f86-lqi")
     ap = LinearAutopilot(law, rate_hz=rate_hz)
     return params, tp, ap, {"airspeed": Step(5.0, 1.0), "gamma": Step(1 * DEG, 1.0)}
 

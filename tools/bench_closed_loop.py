@@ -28,7 +28,6 @@ import statistics
 import sys
 import time
 
-import control as ct
 import numpy as np
 
 DEG = math.pi / 180.0
@@ -37,6 +36,7 @@ DEG = math.pi / 180.0
 def x15_setup(rate_hz: float):
     """The packed X-15, its reference trim, the LQI law and the command profiles."""
     from flightsim.autopilots.base import LinearAutopilot
+    from flightsim.autopilots.lqi import lqi_law
     from flightsim.linearize import linearize
     from flightsim.model import load_aircraft
     from flightsim.params import build
@@ -48,16 +48,7 @@ def x15_setup(rate_hz: float):
     tp = trim(params, speed_ft_s=ref["speed"].value, altitude_ft=ref["altitude"].value,
               gamma_deg=ref["gamma"].value / DEG)
     lat = linearize(tp, states=["beta", "p", "r", "phi"], inputs=["aileron", "rudder"])
-    A, B, names = lat.A, lat.B, lat.states
-    Cr = np.zeros((2, 4))
-    Cr[0, names.index("phi")] = 1.0
-    Cr[1, names.index("beta")] = 1.0
-    Aa = np.block([[A, np.zeros((4, 2))], [-Cr, np.zeros((2, 2))]])
-    Ba = np.vstack([B, np.zeros((2, 2))])
-    K, _, _ = ct.lqr(Aa, Ba, np.diag([10.0, 1.0, 1.0, 10.0, 4.0, 4.0]), np.eye(2))
-    law = ct.ss(np.zeros((2, 2)), np.hstack([np.eye(2), -Cr]), -K[:, 4:],
-                np.hstack([np.zeros((2, 2)), -K[:, :4]]),
-                inputs=["phi_cmd", "beta_cmd"] + names, outputs=["aileron", "rudder"], name="lqi")
+    law = lqi_law(lat, ["phi", "beta"], [10.0, 1.0, 1.0, 10.0], [4.0, 4.0])
     ap = LinearAutopilot(law, rate_hz=rate_hz, method="zoh")
     commands = {"phi": Step(1.0 * DEG, 1.0), "beta": Doublet(0.5 * DEG, 5.0, 1.0)}
     return params, tp, ap, commands

@@ -45,8 +45,8 @@ DEG = math.pi / 180.0
 
 def x15_closed_loop(seconds: float):
     """A function flying the X-15 LQI flight on a path, and the flight's channels."""
-    import control as ct
     from flightsim.autopilots.base import LinearAutopilot
+    from flightsim.autopilots.lqi import lqi_law
     from flightsim.flight import fly
     from flightsim.linearize import linearize
     from flightsim.model import load_aircraft
@@ -61,15 +61,7 @@ def x15_closed_loop(seconds: float):
     lat = linearize(tp, states=lat_states, inputs=["aileron", "rudder"])
     plant = linearize(tp, states=lat_states + ["act_aileron", "act_rudder"], inputs=["aileron", "rudder"],
                       outputs=lat_states)
-    Cr = np.zeros((2, 4))
-    Cr[0, lat.states.index("phi")] = Cr[1, lat.states.index("beta")] = 1.0
-    Aa = np.block([[lat.A, np.zeros((4, 2))], [-Cr, np.zeros((2, 2))]])
-    Ba = np.vstack([lat.B, np.zeros((2, 2))])
-    K, _, _ = ct.lqr(Aa, Ba, np.diag([10.0, 1.0, 1.0, 10.0, 4.0, 4.0]), np.eye(2))
-    law = ct.ss(np.zeros((2, 2)), np.hstack([np.eye(2), -Cr]), -K[:, 4:], np.hstack([np.zeros((2, 2)),
-                                                                                    -K[:, :4]]),
-                inputs=["phi_cmd", "beta_cmd"] + list(lat.states), outputs=["aileron", "rudder"],
-                states=["i_phi", "i_beta"], name="lqi")
+    law = lqi_law(lat, ["phi", "beta"], [10.0, 1.0, 1.0, 10.0], [4.0, 4.0])
     ap = LinearAutopilot(law, rate_hz=100.0, method="zoh")
     commands = {"phi": Step(5 * DEG, 0.5), "beta": Step(1 * DEG, 0.5 * seconds)}
 
