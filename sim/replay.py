@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .recording import TIMELINE, RecordingError, file_sha256, record_flight_log
+from .recording import TIMELINE, RecordingError, record_flight_log
 from .simulate import FlightLog
 
 #: properties that hold lists (every other property value is a scalar)
@@ -440,7 +440,7 @@ def replay(path: str | Path, keep: str | Path | None = None) -> ReplayResult:
             raise RecordingError(f"{path}: the recording does not say how to re-fly it (no replay_entry)")
         key = (str(rec.properties["replay_entry"]), str(rec.properties.get("args", "")))
         groups.setdefault(key, []).append(rec)
-    diffs, prefix = [], False
+    diffs, prefix, changed = [], False, False
     with tempfile.TemporaryDirectory() as tmp:
         for g, ((entry, _args), olds) in enumerate(groups.items()):
             out = Path(keep) if keep is not None and len(groups) == 1 else Path(tmp) / f"reflown-{g}.rrd"
@@ -452,6 +452,10 @@ def replay(path: str | Path, keep: str | Path | None = None) -> ReplayResult:
                 if new is None:
                     raise RecordingError(f"{path}: the re-flight has no flight "
                                          f"{old.properties.get('flight', k)!r}")
+                # the file the re-flight flew against the one recorded (the recorded path may be gone:
+                # a re-flight by aircraft name, another install)
+                sha = old.properties.get("aircraft_sha256")
+                changed |= bool(sha) and new.properties.get("aircraft_sha256") != sha
                 upto = _recorded_span(old)
                 prefix |= upto is not None
                 d = compare_recordings(old, new, upto_ns=upto)
@@ -460,8 +464,6 @@ def replay(path: str | Path, keep: str | Path | None = None) -> ReplayResult:
                         d.signal = f"{d.signal} [flight {old.properties.get('flight', k)!r}]"
                     diffs.append(d)
     first = min(diffs, key=lambda d: (d.t is not None, d.t or 0.0), default=None)
-    changed = any(bool(r.properties.get("aircraft_sha256")) and file_sha256(
-        r.properties.get("aircraft_file", "")) != r.properties["aircraft_sha256"] for r in recs)
     rows = sum(int(r.columns[("/log/states", "Scalars:scalars")].t_ns.size) for r in recs
                if ("/log/states", "Scalars:scalars") in r.columns)
     return ReplayResult(first is None, first, sum(len(r.columns) for r in recs), rows, changed, prefix,

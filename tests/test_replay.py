@@ -135,6 +135,18 @@ def test_replay_detects_a_changed_aircraft_file(tmp_path):
     assert res.aircraft_changed and res.identical  # the name does not enter the flight
 
 
+def test_a_recorded_aircraft_path_that_is_gone_is_not_a_changed_aircraft(tmp_path):
+    """Recorded by another install (its aircraft file is gone here), re-flown by the aircraft's
+    name from the same file's contents: the aircraft did not change."""
+    args = build_parser().parse_args(["simulate", "f86", "--no-trim", "--duration", "1"])
+    log = simulate_from_args(args)
+    out = tmp_path / "elsewhere.rrd"
+    record_flight_log(log, out, properties={**simulation_properties(log, args, "flightsim simulate f86"),
+                                            "aircraft_file": str(tmp_path / "gone" / "f86.toml")})
+    res = replay(out)
+    assert res.identical and not res.aircraft_changed
+
+
 def test_replay_bad_input_exits_2_with_one_line(tmp_path, capsys):
     good = tmp_path / "g.rrd"
     assert main(SIM + ["--rrd", str(good)]) == 0
