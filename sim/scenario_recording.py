@@ -44,10 +44,10 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import RECORDING_MAX_HZ, RecordedFlight, RunOptions, ScenarioResult
+from .scenario import RECORDING_MAX_HZ, RecordedFlight, RunOptions
 
 __all__ = ["FlightWriter", "RecordingJob", "RecordingProcess", "RunRecording", "merge_recordings",
-           "place_files", "prestart", "recording_jobs", "rerun_command", "run_properties", "start_process",
+           "place_files", "prestart", "rerun_command", "run_properties", "start_process",
            "take_prestarted", "write_jobs"]
 
 
@@ -116,13 +116,6 @@ def run_properties(name: str, options: RunOptions) -> dict[str, Any]:
     extra = {**options.extra, "plant": options.plant}
     return {"scenario": name, "command": f"flightsim fly {name}",
             **scenario_replay_properties(name, options.quick, extra)}
-
-
-def recording_jobs(result: ScenarioResult, options: RunOptions) -> list[RecordingJob]:
-    """The jobs of a finished run's recorded flights (``result.record``), summary and verdict in."""
-    base = {**run_properties(result.name, options), "passed": result.passed}
-    summary = result.markdown()
-    return [recording_job(rf, result.name, base, summary) for rf in result.record]
 
 
 def _start(job: RecordingJob, path: Path | None, spawn: bool, connect: str | None):

@@ -18,8 +18,6 @@ from flightsim.scenario_recording import (
     RecordingProcess,
     RunRecording,
     _child_open,
-    recording_jobs,
-    write_jobs,
 )
 
 
@@ -42,8 +40,9 @@ def f86_quick(tmp_path_factory):
 
 def test_the_recording_process_writes_what_this_process_would(f86_quick):
     result, opts, tmp = f86_quick
-    files, notes = write_jobs(recording_jobs(result, opts), tmp / "here.rrd")
-    assert files == [str(tmp / "here.rrd")] and not notes
+    here = RunRecording(result.name, RunOptions(quick=True, rrd=tmp / "here.rrd"))  # no process: here
+    files, notes = here.finish(result.record, result.markdown(), {"passed": result.passed})
+    assert files == [tmp / "here.rrd"] and not notes
     a, b = _series(tmp / "proc.rrd"), _series(tmp / "here.rrd")
     assert set(a) == set(b) and len({k[0] for k in a}) == len(result.record)
     for k in a:
