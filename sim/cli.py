@@ -314,5 +314,23 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
+def console_main() -> int:
+    """The ``flightsim`` command: :func:`main`, then a quick exit.
+
+    By the end of a run the heap holds some 200,000 objects (the compiled flight code's and
+    python-control's among them), and the interpreter's final garbage collections walk them
+    all: 0.3 to 0.5 s of every command, after its work is done. Frozen (``gc.freeze``), they
+    are left to the process's exit; reference counting and ``atexit`` still run, so files and
+    recordings close as before.
+    :func:`main` itself leaves the collector alone (tests and scripts call it in-process).
+    """
+    import gc
+
+    try:
+        return main()
+    finally:
+        gc.freeze()
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console_main())

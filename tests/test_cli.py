@@ -77,3 +77,58 @@ def test_parsing_a_command_does_not_import_python_control():
             "assert args.method == 'falb-wolovich'\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_the_command_is_main_then_a_frozen_heap(monkeypatch):
+    """``flightsim`` (the console script) runs :func:`main` and returns its status; it then
+    freezes the collector's objects, so that the interpreter's exit does not walk them all."""
+    import gc
+    import tomllib
+    from pathlib import Path
+
+    from flightsim import cli
+
+    scripts = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["flightsim"] == "flightsim.cli:console_main"
+    monkeypatch.setattr(sys, "argv", ["flightsim", "aircraft", "show", "no-such-aircraft"])
+    try:
+        assert cli.console_main() == 2
+        assert gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()
+
+
+def test_recordings_are_joined_by_merge_when_filter_fails(tmp_path, monkeypatch):
+    """Several flights' files become one with ``rerun rrd filter`` (no re-chunking); a tool
+    whose filter fails is asked to ``merge`` them instead, and one that cannot do either
+    leaves them apart (False)."""
+    from flightsim import scenario_recording as sr
+    from flightsim.model import load_aircraft
+    from flightsim.params import build
+    from flightsim.recording import record_flight_log
+    from flightsim.replay import open_recordings
+    from flightsim.simulate import simulate
+    from flightsim.state import make_state
+
+    real = sr.rerun_command()
+    p = build(load_aircraft("f86"))
+    ref = p.aircraft.reference
+    x0 = make_state(p, V=ref["speed"].value, altitude=1000.0, alpha=ref["alpha"].value,
+                    theta=ref["alpha"].value + ref["gamma"].value, controls={"throttle": 0.3})
+    log = simulate(p, x0, lambda t: {"throttle": 0.3}, 0.5, 1.0 / 120.0)
+    files = []
+    for k in range(2):
+        files.append(tmp_path / f"{k}.rrd")
+        record_flight_log(log, files[-1], properties={"flight": str(k)})
+    fake = tmp_path / "rerun"
+    fake.write_text("#!/bin/sh\n"
+                    f'echo "$@" >> {tmp_path / "calls"}\n'
+                    '[ "$2" = filter ] && exit 1\n'
+                    f'exec {" ".join(real)} "$@"\n')
+    fake.chmod(0o755)
+    monkeypatch.setattr(sr, "rerun_command", lambda: [str(fake)])
+    assert sr.merge_recordings(files, tmp_path / "one.rrd")
+    assert [ln.split()[1] for ln in (tmp_path / "calls").read_text().splitlines()] == ["filter", "merge"]
+    assert sorted(r.properties["flight"] for r in open_recordings(tmp_path / "one.rrd")) == ["0", "1"]
+    monkeypatch.setattr(sr, "rerun_command", lambda: ["false"])
+    assert not sr.merge_recordings(files, tmp_path / "none.rrd")
