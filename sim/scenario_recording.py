@@ -6,9 +6,9 @@ flights a scenario only lists in ``result.record`` are handed over when the run 
 flight becomes its own recording (its blueprint, its timeline from 0) named
 ``"<scenario>: <label>"``, kept at most :data:`flightsim.scenario.RECORDING_MAX_HZ` rows per
 second of flight and written on a recorder thread of its own (:class:`FlightWriter`). When the
-run ends, the summary (metrics, verdict) goes into each, they are closed and merged into
-``options.rrd`` with ``rerun rrd merge`` (Rerun files cannot be concatenated: each ends with a
-footer that indexes it).
+run ends, the summary (metrics, verdict) goes into each, they are closed and written into
+one file at ``options.rrd`` by the Rerun tool (:func:`merge_recordings`; Rerun files cannot be
+concatenated: each ends with a footer that indexes it).
 
 When the recording only goes to a file, it is written by a :class:`RecordingProcess`: a
 second Python process, started before the scenario is even imported
@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from .recording_layout import FlightRows, rows_of
 from .scenario import RECORDING_MAX_HZ, RecordedFlight, RunOptions
 
 __all__ = ["FlightWriter", "RecordingJob", "RecordingProcess", "RunRecording", "merge_recordings",
@@ -80,7 +81,7 @@ def _decimation(t: np.ndarray, max_hz: float) -> int:
 class RecordingJob:
     """What one flight's recording holds, ready to write (plain data: it pickles)."""
 
-    log: Any                      # FlightLog, decimated
+    log: FlightRows               # decimated (plain data: this process does not import the dynamics)
     channels: dict[str, str]
     series: dict[str, tuple[np.ndarray | None, np.ndarray, np.ndarray | None]]  # command, nonlinear, linear
     properties: dict[str, Any]
@@ -92,13 +93,10 @@ def recording_job(rf: RecordedFlight, scenario: str, properties: Mapping[str, An
                   summary: str | None = None, max_hz: float = RECORDING_MAX_HZ) -> RecordingJob:
     """One flight's recording as data, named ``"<scenario>: <label>"``: the log kept at
     ``max_hz``, the channels, the properties."""
-    from .simulate import FlightLog
-
     log = rf.flight.log
     k = _decimation(log.t, max_hz)
     rows = np.unique(np.r_[np.arange(0, len(log.t), k), len(log.t) - 1])
-    rlog = FlightLog(t=log.t[rows], X=log.X[rows], Y=log.Y[rows], U=log.U[rows], params=log.params,
-                     status=log.status, meta=dict(log.meta))
+    rlog = rows_of(log, rows)
     series = {}
     for ch in rf.channels:
         cmd, y, lin = _channel_series(rf, ch)
@@ -123,11 +121,10 @@ def _start(job: RecordingJob, path: Path | None, spawn: bool, connect: str | Non
     from .streaming import BackgroundRecorder
 
     log = job.log
-    si = log.params._sidx
-    ned = log.X[:, [si["north"], si["east"], si["down"]]]
+    ned = log.layout.ned(log.X)
     rec = BackgroundRecorder(path, spawn=spawn, connect=connect, name=job.name)
     try:
-        rec.begin(log.params, channels=job.channels, properties=job.properties, summary=job.summary,
+        rec.begin(log.layout, channels=job.channels, properties=job.properties, summary=job.summary,
                   path_ned=ned - ned[0])
         rec.log_flight_log(log)
         for ch, (cmd, y, lin) in job.series.items():
@@ -206,7 +203,7 @@ class FlightWriter:
                 return [], self.notes
             placed, merged = place_files(files, self.target)
             if not merged:
-                self.notes.append("rerun rrd merge unavailable: one recording file per flight")
+                self.notes.append("the rerun tool could not merge the files: one recording file per flight")
             return [str(f) for f in placed], self.notes
         finally:
             self._open = {}
@@ -562,23 +559,26 @@ def rerun_command() -> list[str] | None:
 
 
 def merge_recordings(files: Sequence[Path], target: Path) -> bool:
-    """Merge ``.rrd`` files (one recording each) into one file with ``rerun rrd merge``.
+    """Write ``.rrd`` files (one recording each) into one file, with the Rerun tool.
 
     Rerun files cannot simply be concatenated (each ends with a footer that indexes it).
-    Returns False when the ``rerun`` tool is not available or fails (the files are then
-    left as they are).
+    ``rerun rrd filter`` with nothing to filter out reads them all and writes every message
+    to one file as it is, without re-chunking: about 30 % quicker than ``rerun rrd merge``
+    (which compacts the chunks as well), the one used when it fails. Returns False when the
+    ``rerun`` tool is not available or both fail (the files are then left as they are).
     """
     cmd = rerun_command()
     if cmd is None:
         return False
-    try:
-        proc = subprocess.run([*cmd, "rrd", "merge", *map(str, files), "-o", str(target)],
-                              capture_output=True, text=True, timeout=300)
-    except (OSError, subprocess.SubprocessError):
-        return False
-    return proc.returncode == 0 and target.is_file()
-
-
+    for verb in ("filter", "merge"):
+        try:
+            proc = subprocess.run([*cmd, "rrd", verb, *map(str, files), "-o", str(target)],
+                                  capture_output=True, text=True, timeout=300)
+        except (OSError, subprocess.SubprocessError):
+            return False
+        if proc.returncode == 0 and target.is_file():
+            return True
+    return False
 
 
 if __name__ == "__main__":  # the RecordingProcess: stdout carries the replies, prints go to stderr

@@ -343,8 +343,9 @@ def test_fly_writes_pngs_and_one_merged_recording(tmp_path, capsys):
     proc = subprocess.run([sys.executable, "-m", "rerun", "rrd", "print", str(rrd)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    kinds = re.findall(r"store_id: StoreId\(\s*(\w+),", proc.stdout)
-    assert kinds.count("Recording") == 4 and kinds.count("Blueprint") == 4
+    stores = set(re.findall(r'store_id: StoreId\(\s*(\w+),\s*"[^"]*",\s*"([^"]+)"', proc.stdout))
+    kinds = [k for k, _ in stores]
+    assert kinds.count("Recording") == 4 and kinds.count("Blueprint") == 4, sorted(stores)
 
 
 @pytest.mark.slow
