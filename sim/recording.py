@@ -78,7 +78,6 @@ interrupted flight leaves a valid recording of everything up to that moment.
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import math
 import sys
@@ -86,11 +85,11 @@ from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .params import Params
+from .recording_layout import FlightLayout, FlightRows, file_sha256, layout_of
 from .recording_view import (
     STATE_GROUPS,
     TIMELINE,
@@ -101,14 +100,17 @@ from .recording_view import (
     model_length,
     model_scale,
 )
-from .simulate import FlightLog
+
+if TYPE_CHECKING:
+    from .params import Params
+    from .simulate import FlightLog
 
 __all__ = [
     "DEFAULT_GRPC_URL", "DISPLAY_MAX_HZ", "FILE_CHUNK_S", "LIVE_CHUNK_S", "MAX_CHUNK_ROWS", "PATH_STRIP_S",
     "STATE_GROUPS", "TIMELINE", "Recorder", "RecordingError", "add_recording_arguments", "aircraft_mesh",
     "closed_loop_channels", "default_blueprint", "default_recording_path", "file_sha256",
     "flight_summary_markdown", "matrix_markdown", "package_versions", "record_closed_loop",
-    "record_flight_log", "recording_target", "viewer_listening", "write_rrd",
+    "record_flight_log", "recording_target", "viewer_listening", "write_flight_log", "write_rrd",
 ]
 
 #: series colours (RGB)
@@ -200,14 +202,6 @@ def package_versions() -> dict[str, str]:
                 v = "not installed"
         out[dist] = str(v)
     return dict(out)
-
-
-def file_sha256(path: str | Path) -> str:
-    """SHA-256 (hex) of a file's bytes; ``""`` when there is no such file."""
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
-        return ""
 
 
 class _Arrow:
@@ -334,6 +328,7 @@ class Recorder:
         self.rows = 0
         self.status: str | None = None
         self._rec = None
+        self._layout: FlightLayout | None = None
         self._params: Params | None = None
         self._buf: list[tuple[np.ndarray, ...]] = []
         self._buf_t0: float | None = None
@@ -347,15 +342,16 @@ class Recorder:
         self._closed = False
 
     # --- set up ---------------------------------------------------------------------
-    def begin(self, params: Params, *, channels: Mapping[str, str] | Sequence[str] = (),
+    def begin(self, params: Params | FlightLayout, *, channels: Mapping[str, str] | Sequence[str] = (),
               properties: Mapping[str, Any] | None = None, summary: str | None = None,
               overlay: bool = False, path_ned: np.ndarray | None = None, blueprint=None) -> None:
         """Open the sinks and log what does not change: layout, styles, model, properties.
 
         Parameters
         ----------
-        params : Params
-            The flown model (names, controls and their limits, geometry).
+        params : Params or FlightLayout
+            The flown model (names, controls and their limits, geometry), or its layout
+            (:func:`flightsim.recording_layout.layout_of`).
         channels : mapping or sequence of str
             Controlled channels of a closed-loop flight, ``{name: unit}`` with the
             unit of the values :meth:`log_channel` will get (``"rad"``, ``"rad/s"`` are
@@ -375,10 +371,11 @@ class Recorder:
 
         if self._rec is not None:
             raise RecordingError("recorder: begin() called twice")
-        self._params = params
+        lay = self._layout = layout_of(params)
+        self._params = None if params is lay else params
         self._channels = dict(channels) if isinstance(channels, Mapping) else {c: "rad" for c in channels}
         bp = blueprint if blueprint is not None else default_blueprint(
-            params, self._channels, overlay=overlay, path_ned=path_ned)
+            lay, self._channels, overlay=overlay, path_ned=path_ned)
         rec = rr.RecordingStream(self.application_id)
         sinks = []
         if self.path is not None:
@@ -402,26 +399,25 @@ class Recorder:
         self._rec = rec
         if self.name:
             rec.send_recording_name(self.name)
-        props = {"format": "flightsim-recording-1", "aircraft": params.aircraft.name,
-                 "aircraft_file": str(params.aircraft.path),
-                 "aircraft_sha256": file_sha256(params.aircraft.path),
+        props = {"format": "flightsim-recording-1", "aircraft": lay.aircraft,
+                 "aircraft_file": lay.aircraft_file, "aircraft_sha256": lay.aircraft_sha256,
                  "versions": json.dumps(package_versions()),
-                 "state_names": list(params.state_names), "output_names": list(params.output_names),
-                 "input_names": list(params.input_names), "status": "flying"}
+                 "state_names": list(lay.state_names), "output_names": list(lay.output_names),
+                 "input_names": list(lay.input_names), "status": "flying"}
         props.update(properties or {})
         self.set_properties(props)
-        self._log_static(rr, params)
+        self._log_static(rr, lay)
         if summary is not None:
             self.log_summary_markdown(summary)
         rec.flush(timeout_sec=0.0)  # start writing what says what this is now (a killed flight keeps it)
 
-    def _log_static(self, rr, params: Params) -> None:
+    def _log_static(self, rr, lay: FlightLayout) -> None:
         rec = self._rec
         rec.log("world", rr.ViewCoordinates.FRD, static=True)
         rec.log("attitude", rr.ViewCoordinates.FRD, static=True)
         for entity, _names, _deg, labels, _unit in STATE_GROUPS:
             self._style(entity, labels, COLORS["multi"][: len(labels)])
-        for c in params.input_names:
+        for c in lay.input_names:
             self._style(f"controls/{c}", ("position", "command"), (COLORS["response"], COLORS["command"]),
                         (2.0, 1.0))
             self._style(f"controls/{c}/limits", ("min", "max"), (COLORS["limit"],) * 2, (1.0, 1.0))
@@ -429,10 +425,10 @@ class Recorder:
             for kind, col, width in (("command", "command", 1.0), ("nonlinear", "response", 3.0),
                                      ("linear", "linear", 1.5)):
                 self._style(f"channels/{ch}/{kind}", (kind,), (COLORS[col],), (width,))
-        self._style("log/states", list(params.state_names), None)
+        self._style("log/states", list(lay.state_names), None)
         if self.outputs:
-            self._style("log/outputs", list(params.output_names), None)
-        self._style("log/inputs", list(params.input_names), None)
+            self._style("log/outputs", list(lay.output_names), None)
+        self._style("log/inputs", list(lay.input_names), None)
 
     def style_series(self, entity: str, names: Sequence[str] | None = None,
                      colors: Sequence[tuple[int, int, int]] | None = None,
@@ -448,9 +444,9 @@ class Recorder:
 
     def _log_model(self, rr) -> None:
         """The aircraft mesh and body axes: true size in ``/attitude``, enlarged in ``/world``."""
-        ac = self._params.aircraft
-        length, scale = model_length(self._params), model_scale(self._params)
-        verts, tri, col = aircraft_mesh(ac.b, length)
+        lay = self._layout
+        length, scale = model_length(lay), model_scale(lay)
+        verts, tri, col = aircraft_mesh(lay.span_ft, length)
         mesh = rr.Mesh3D(vertex_positions=verts, triangle_indices=tri, vertex_colors=col)
         axes_col = [(230, 40, 40), (40, 200, 40), (40, 80, 230)]
         rec = self._rec
@@ -501,7 +497,7 @@ class Recorder:
         """
         self._need_open()
         t = np.asarray(t, dtype=np.float64)
-        p = self._params
+        p = self._layout
         X, Y, U = (np.asarray(a, dtype=np.float64).reshape(t.size, n) for a, n in
                    ((X, p.nx), (Y, p.ny), (U, p.nu)))  # views, no copies, for float64 input
         if t.size == 0:
@@ -512,11 +508,16 @@ class Recorder:
         if t[-1] - self._buf_t0 >= self.chunk_seconds or sum(b[0].size for b in self._buf) >= MAX_CHUNK_ROWS:
             self.flush_buffer()
 
-    def log_flight_log(self, log: FlightLog) -> None:
-        """Record a whole flight log, in chunks of ``chunk_seconds`` (and at most :data:`MAX_CHUNK_ROWS`)."""
-        if log.params is not self._params:
-            raise RecordingError("recorder: the log was flown with other params than begin() got")
+    def log_flight_log(self, log: FlightLog | FlightRows) -> None:
+        """Record a whole flight log (or its rows as :class:`~flightsim.recording_layout.FlightRows`),
+        in chunks of ``chunk_seconds`` (and at most :data:`MAX_CHUNK_ROWS`)."""
         self._need_open()
+        same = (log.layout == self._layout if isinstance(log, FlightRows) else
+                log.params is self._params if self._params is not None else
+                tuple(log.params.state_names) == self._layout.state_names
+                and tuple(log.params.input_names) == self._layout.input_names)
+        if not same:
+            raise RecordingError("recorder: the log was flown with other params than begin() got")
         self.flush_buffer()
         n = len(log)
         dt = float(log.t[1] - log.t[0]) if n > 1 else 1.0
@@ -540,8 +541,7 @@ class Recorder:
         rec = self._rec
         t_ns = _ns(t)
         if self._origin is None:
-            si = self._params._sidx
-            self._origin = X[0, [si["north"], si["east"], si["down"]]].copy()
+            self._origin = self._layout.ned(X[:1])[0].copy()
             self._t0_ns = int(t_ns[0])
             self._log_model(rr)
         if self._dt_ns is None and t.size > 1:
@@ -573,22 +573,21 @@ class Recorder:
         return (t_ns - self._t0_ns) % bin_ns < self._dt_ns
 
     def _send_display(self, rr, t, t_ns, X, Y, U) -> None:
-        rec, p = self._rec, self._params
+        rec, p = self._rec, self._layout
         tc = [rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))]
 
         def send(entity, values):
             rec.send_columns(entity, indexes=tc, columns=[_scalar_column(values)])
 
-        yi = p._yidx
+        yi = p.yidx
         for entity, names, deg, _labels, _unit in STATE_GROUPS:
             v = Y[:, [yi[n] for n in names]]
             send(entity, np.degrees(v) if deg else v)
-        ac = p.aircraft
         for i, c in enumerate(p.input_names):
             both = np.column_stack([Y[:, yi[c]], U[:, i]])
-            send(f"controls/{c}", np.degrees(both) if ac.controls[c].kind == "surface" else both)
-        si = p._sidx
-        pos = X[:, [si["north"], si["east"], si["down"]]] - self._origin
+            send(f"controls/{c}", np.degrees(both) if p.controls[c].kind == "surface" else both)
+        si = p.sidx
+        pos = p.ned(X) - self._origin
         quat = X[:, [si["q1"], si["q2"], si["q3"], si["q0"]]]  # xyzw: NED->body quaternion
         rot = _vector_column(rr.Transform3D.descriptor_quaternion(), quat)
         rec.send_columns("world/aircraft", indexes=tc, columns=[
@@ -630,13 +629,13 @@ class Recorder:
 
     def _send_limits(self, rr, times) -> None:
         """Position limits at the start and at every path strip's end, so they draw as lines."""
-        p = self._params
+        p = self._layout
         if not self._limits_started:
             times = np.concatenate([[self._t0_ns / 1e9], times])
             self._limits_started = True
         tc = [rr.TimeColumn(TIMELINE, duration=_ns(times).astype("timedelta64[ns]"))]
         for c in p.input_names:
-            ctl = p.aircraft.controls[c]
+            ctl = p.controls[c]
             lim = np.array([ctl.min, ctl.max])
             lim = np.degrees(lim) if ctl.kind == "surface" else lim
             self._rec.send_columns(f"controls/{c}/limits", indexes=tc,
@@ -779,27 +778,39 @@ def write_rrd(log: FlightLog, path: str | Path, application_id: str = "flightsim
     return path
 
 
-def record_flight_log(log: FlightLog, path: str | Path | None = None, *, spawn: bool = False,
+def record_flight_log(log: FlightLog | FlightRows, path: str | Path | None = None, *, spawn: bool = False,
                       connect: str | None = None, application_id: str = "flightsim",
                       properties: Mapping[str, Any] | None = None, summary: str | None = None,
                       name: str | None = None) -> Recorder:
     """Record a finished open-loop flight (file, spawned viewer and/or running viewer).
 
-    The summary defaults to :func:`flight_summary_markdown`. Returns the closed recorder.
+    The summary defaults to :func:`flight_summary_markdown` (of a ``FlightLog``: rows alone
+    do not know the aircraft well enough to write it). Returns the closed recorder.
     """
     props = {"dt": float(log.meta.get("dt", 0.0)), "duration": float(log.meta.get("duration", 0.0)),
              "integrator": str(log.meta.get("integrator", "")), "x0": log.X[0], "u0": log.U[0]}
     props.update(properties or {})
+    model = log.layout if isinstance(log, FlightRows) else log.params
+    lay = layout_of(model)
+    if summary is None:
+        if isinstance(log, FlightRows):
+            raise RecordingError("record_flight_log: flight rows need their summary given")
+        summary = flight_summary_markdown(log)
     rec = Recorder(path, spawn=spawn, connect=connect, application_id=application_id,
-                   name=name or f"{log.params.aircraft.name} open-loop")
+                   name=name or f"{lay.aircraft} open-loop")
     with rec:
-        si = log.params._sidx
-        ned = log.X[:, [si["north"], si["east"], si["down"]]]
-        rec.begin(log.params, properties=props, path_ned=ned - ned[0],
-                  summary=summary if summary is not None else flight_summary_markdown(log))
+        ned = lay.ned(log.X)
+        rec.begin(model, properties=props, path_ned=ned - ned[0], summary=summary)
         rec.log_flight_log(log)
         rec.status = log.status
     return rec
+
+
+def write_flight_log(log: FlightLog | FlightRows, path: str, properties: dict[str, Any], name: str,
+                     summary: str | None = None) -> None:
+    """:func:`record_flight_log` to a file, returning nothing: the recording process runs it
+    (on rows and a summary made here: it does not import the dynamics), and its reply must pickle."""
+    record_flight_log(log, path, properties=properties, name=name, summary=summary)
 
 
 def record_closed_loop(flight, path: str | Path | None = None, *, spawn: bool = False,
@@ -815,8 +826,7 @@ def record_closed_loop(flight, path: str | Path | None = None, *, spawn: bool = 
     props = {"dt": float(log.meta.get("dt", flight.meta.get("dt", 0.0))), "x0": log.X[0], "u0": log.U[0],
              "seed": str(flight.meta.get("seed", ""))}
     props.update(properties or {})
-    si = log.params._sidx
-    ned = log.X[:, [si["north"], si["east"], si["down"]]]
+    ned = layout_of(log.params).ned(log.X)
     rec = Recorder(path, spawn=spawn, connect=connect, application_id=application_id,
                    name=name or f"{log.params.aircraft.name} closed loop")
     with rec:

@@ -11,11 +11,15 @@ in 3-D (the true-size model in NED axes) and the summary document
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .params import Params
-from .simulate import FlightLog
+from .recording_layout import FlightLayout, layout_of
+
+if TYPE_CHECKING:
+    from .params import Params
+    from .simulate import FlightLog
 
 #: the one timeline
 TIMELINE = "time"
@@ -63,16 +67,17 @@ def aircraft_mesh(span_ft: float, length_ft: float) -> tuple[np.ndarray, np.ndar
     return np.array(v, dtype=np.float32), np.array(tri, dtype=np.uint32), np.array(col, dtype=np.uint8)
 
 
-def model_length(params: Params) -> float:
+def model_length(model: Params | FlightLayout) -> float:
     """Length of the drawn aircraft, ft (the files give span and chord, not length)."""
-    return max(params.aircraft.b, 4.0 * params.aircraft.cbar)
+    lay = layout_of(model)
+    return max(lay.span_ft, 4.0 * lay.cbar_ft)
 
 
-def model_scale(params: Params) -> float:
+def model_scale(model: Params | FlightLayout) -> float:
     """How much the path view enlarges the model: its length = distance flown in a few s."""
-    ref = params.aircraft.reference
-    V = ref["speed"].value if "speed" in ref else 100.0 * model_length(params)
-    return max(1.0, MODEL_SCALE_TIME_S * V / model_length(params))
+    lay = layout_of(model)
+    V = lay.speed_fps if lay.speed_fps is not None else 100.0 * model_length(lay)
+    return max(1.0, MODEL_SCALE_TIME_S * V / model_length(lay))
 
 
 def _overview_eye(path_ned: np.ndarray):
@@ -92,13 +97,13 @@ def _display_unit(unit: str) -> str:
     return unit.replace("rad", "deg") if unit.startswith("rad") else unit
 
 
-def default_blueprint(params: Params, channels: Mapping[str, str] | Sequence[str] = (), overlay: bool = False,
-                      path_ned: np.ndarray | None = None):
+def default_blueprint(params: Params | FlightLayout, channels: Mapping[str, str] | Sequence[str] = (),
+                      overlay: bool = False, path_ned: np.ndarray | None = None):
     """The layout a user wants: a plot per channel (or per state group), the controls, 3-D, summary.
 
     Parameters
     ----------
-    params : Params
+    params : Params or FlightLayout
     channels : mapping or sequence of str
         Controlled channels (``{name: unit}``, a bare name meaning rad); without
         any (an open-loop flight) the state groups are plotted.
@@ -111,6 +116,7 @@ def default_blueprint(params: Params, channels: Mapping[str, str] | Sequence[str
     import rerun.blueprint as rrb
 
     channels = dict(channels) if isinstance(channels, Mapping) else {c: "rad" for c in channels}
+    lay = layout_of(params)
 
     def contents(entity):
         extra = [f"+ /recorded/{entity.split('/', 1)[1]}/**"] if overlay else []
@@ -121,8 +127,8 @@ def default_blueprint(params: Params, channels: Mapping[str, str] | Sequence[str
     plots = [rrb.TimeSeriesView(origin=f"/channels/{c}", name=f"{c} [{_display_unit(u)}]")
              for c, u in channels.items()]
     ctl = []
-    for c in params.input_names:
-        unit = "deg" if params.aircraft.controls[c].kind == "surface" else "0..1"
+    for c in lay.input_names:
+        unit = "deg" if lay.controls[c].kind == "surface" else "0..1"
         extra = [f"+ /recorded/controls/{c}"] if overlay else []
         ctl.append(rrb.TimeSeriesView(contents=[f"+ /controls/{c}/**", *extra], name=f"{c} [{unit}]",
                                       plot_legend=rrb.PlotLegend(visible=False)))
@@ -130,8 +136,8 @@ def default_blueprint(params: Params, channels: Mapping[str, str] | Sequence[str
                                              end=rrb.TimeRangeBoundary.cursor_relative())
     eye = {} if path_ned is None or len(path_ned) < 2 else {"eye_controls": _overview_eye(path_ned)}
     view3d = rrb.Spatial3DView(origin="/world", time_ranges=[everything_so_far], **eye,
-                               name=f"flight path (NED, ft; model x{model_scale(params):.0f})")
-    L = model_length(params)
+                               name=f"flight path (NED, ft; model x{model_scale(lay):.0f})")
+    L = model_length(lay)
     att_eye = rrb.EyeControls3D(position=[-1.1 * L, -0.8 * L, -0.5 * L], look_target=[0.0, 0.0, 0.0],
                                 eye_up=[0.0, 0.0, -1.0])
     attitude = rrb.Spatial3DView(origin="/attitude", name="attitude (body axes in NED)", eye_controls=att_eye)

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .recording import TIMELINE, RecordingError, record_flight_log
+from .recording import TIMELINE, RecordingError, record_flight_log, write_flight_log
 from .simulate import FlightLog
 
 #: properties that hold lists (every other property value is a scalar)
@@ -538,21 +538,17 @@ def record_simulation(log: FlightLog, args, path: str | Path | None = None, *, s
     props = simulation_properties(log, args, command)
     name = f"{log.params.aircraft.name} simulate"
     if process is not None and process.alive and path is not None and not spawn and connect is None:
+        from .recording import flight_summary_markdown
+        from .recording_layout import rows_of
         from .scenario_recording import RecordingError as ProcessError
 
-        try:
-            process.call(write_flight_log, log, str(path), props, name)
+        try:  # plain rows and the summary: that process does not import the dynamics
+            process.call(write_flight_log, rows_of(log), str(path), props, name, flight_summary_markdown(log))
             return
         except ProcessError:
             if process.alive:  # it ran and failed: the same would fail here
                 raise
     record_flight_log(log, path, spawn=spawn, connect=connect, properties=props, name=name)
-
-
-def write_flight_log(log: FlightLog, path: str, properties: dict[str, Any], name: str) -> None:
-    """:func:`flightsim.recording.record_flight_log` to a file, returning nothing (it runs in the
-    recording process: its reply must pickle)."""
-    record_flight_log(log, path, properties=properties, name=name)
 
 
 def refly_simulate(props: dict[str, Any], out: Path) -> None:

@@ -33,7 +33,6 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from .params import Params, build
 from .recording import Recorder, RecordingError, exit_status
 
 __all__ = ["FILE_CHUNK_S", "LIVE_CHUNK_S", "PACED_CHUNK_S", "BackgroundRecorder", "FlightStream", "Pacer",
@@ -290,6 +289,8 @@ def live_runner(runner: Callable, *, connect: str | None, spawn: bool, scenario:
             state["off"] = f"no Rerun viewer listening at {url}"
             print(f"flightsim: warning: {state['off']}; the flights are not streamed live", file=sys.stderr)
             return runner(params, trim_point, autopilot, commands, duration, dt, **kwargs)
+        from .params import Params, build  # here: the recording process never flies
+
         p = params if isinstance(params, Params) else build(params)
         rec = BackgroundRecorder(connect=target, spawn=do_spawn, name=f"{scenario} live {k}: {what}")
         rec.begin(p, channels=channels_of(autopilot, p),

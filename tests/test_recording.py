@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -387,3 +388,61 @@ def test_recording_overhead_benchmark_runs(capsys):
         assert 0 < r["flight_s"] < 60 and 0 < r["recording_s"] < 60
         assert r["overhead_percent"] == pytest.approx(100 * r["recording_s"] / r["flight_s"])
         assert r["rrd_bytes"] > 10_000
+
+
+def test_a_flights_rows_and_layout_record_the_same_as_its_log(f86, tmp_path):
+    """What the recording process is sent (FlightRows: plain rows and a FlightLayout, with the
+    summary written here) records exactly what the FlightLog does."""
+    from flightsim.recording import flight_summary_markdown
+    from flightsim.recording_layout import FlightRows, layout_of, rows_of
+
+    log = flight(f86, duration=1.0)
+    lay = layout_of(f86)
+    assert lay.state_names == tuple(f86.state_names) and lay.input_names == tuple(f86.input_names)
+    assert lay.sidx == f86._sidx and lay.yidx == f86._yidx
+    assert (lay.nx, lay.ny, lay.nu) == (f86.nx, f86.ny, f86.nu)
+    ctl = f86.aircraft.controls["elevator"]
+    assert (lay.controls["elevator"].kind, lay.controls["elevator"].min, lay.controls["elevator"].max) == (
+        ctl.kind, ctl.min, ctl.max)
+    assert lay.aircraft_sha256 == hashlib.sha256(Path(f86.aircraft.path).read_bytes()).hexdigest()
+    rows = rows_of(log)
+    assert isinstance(rows, FlightRows) and rows.layout == lay and len(rows) == len(log)
+    a, b = tmp_path / "log.rrd", tmp_path / "rows.rrd"
+    record_flight_log(log, a)
+    record_flight_log(rows, b, summary=flight_summary_markdown(log))
+    ra, rb = open_recording(a), open_recording(b)
+    assert ra.columns.keys() == rb.columns.keys() and ra.texts == rb.texts
+    for k in ra.columns:
+        np.testing.assert_array_equal(ra.columns[k].values, rb.columns[k].values, err_msg=str(k))
+        np.testing.assert_array_equal(ra.columns[k].t_ns, rb.columns[k].t_ns, err_msg=str(k))
+    assert {k: v for k, v in ra.properties.items() if k != "versions"} == {
+        k: v for k, v in rb.properties.items() if k != "versions"}
+    with pytest.raises(RecordingError, match="summary"):
+        record_flight_log(rows, tmp_path / "none.rrd")
+    # rows of another model are refused, as a log of other params is
+    other = rows_of(flight(build(load_aircraft("x15")), duration=0.1))
+    with Recorder(tmp_path / "mix.rrd") as r:
+        r.begin(lay)
+        with pytest.raises(RecordingError, match="other params"):
+            r.log_flight_log(other)
+
+
+def test_flight_rows_unpickle_without_the_dynamics(f86, tmp_path):
+    """The recording process imports Rerun and the recorder, not numba: what it is sent must not
+    pull the compiled flight code in (that import is a third of its start-up)."""
+    import pickle
+    import subprocess
+    import sys
+
+    from flightsim.recording_layout import rows_of
+
+    (tmp_path / "rows.pkl").write_bytes(pickle.dumps(rows_of(flight(f86, duration=0.2))))
+    code = ("import pickle, sys; import flightsim.recording, flightsim.streaming, "
+            "flightsim.scenario_recording; "
+            f"r = pickle.loads(open({str(tmp_path / 'rows.pkl')!r}, 'rb').read()); "
+            "print(len(r), r.layout.aircraft, sorted(m for m in "
+            "('numba', 'flightsim.params', 'flightsim.dynamics') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    n, name, loaded = out.stdout.split(" ", 2)
+    assert int(n) == 25 and name == f86.aircraft.name and loaded.strip() == "[]"

@@ -50,6 +50,21 @@ def test_the_recording_process_writes_what_this_process_would(f86_quick):
         np.testing.assert_array_equal(a[k][1], b[k][1], err_msg=str(k))
 
 
+def test_the_recording_process_writes_without_the_dynamics(f86_quick):
+    """It is sent plain rows (FlightRows): writing a run's flights never imports numba there,
+    so it is ready in two thirds of the time (a short command waits for it at its end)."""
+    result, opts, tmp = f86_quick
+    with RecordingProcess() as p:
+        run = RunRecording(result.name, RunOptions(quick=True, rrd=tmp / "bare.rrd"), process=p)
+        for rf in result.record:
+            run.add(rf)
+        files, notes = run.finish(result.record, result.markdown(), {"passed": result.passed})
+        loaded = p.call(eval, "sorted(m for m in ('numba', 'flightsim.params', 'flightsim.dynamics', "
+                              "'flightsim.simulate') if m in __import__('sys').modules)")
+    assert files == [tmp / "bare.rrd"] and not notes and loaded == []
+    assert _series(tmp / "bare.rrd").keys() == _series(tmp / "proc.rrd").keys()
+
+
 def test_in_process_on_request(monkeypatch, tmp_path):
     monkeypatch.setenv("FLIGHTSIM_RECORD_IN_PROCESS", "1")
     import flightsim.scenario_recording as sr
