@@ -2,6 +2,7 @@
 
 import hashlib
 import os
+import re
 import shutil
 import sys
 from importlib import metadata
@@ -28,6 +29,9 @@ def _one_blas_thread() -> None:
 _one_blas_thread()
 
 
+_COMPILES = re.compile(rb"^\s*(?:import numba|from numba\b)", re.MULTILINE)
+
+
 def _set_numba_cache_dir() -> None:
     """Key numba's on-disk cache by the source of every simulator module.
 
@@ -51,7 +55,7 @@ def _set_numba_cache_dir() -> None:
     h = hashlib.sha256(version.encode())
     for f in sorted(here.glob("*.py")):
         src = f.read_bytes()
-        if b"numba" in src:  # only the modules that compile kernels
+        if _COMPILES.search(src):  # only the modules that compile kernels (they import numba)
             h.update(f.name.encode())
             h.update(src)
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "flightsim"
