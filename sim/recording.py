@@ -108,6 +108,7 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_GRPC_URL", "DISPLAY_MAX_HZ", "FILE_CHUNK_S", "LIVE_CHUNK_S", "MAX_CHUNK_ROWS", "PATH_STRIP_S",
     "STATE_GROUPS", "TIMELINE", "Recorder", "RecordingError", "add_recording_arguments", "aircraft_mesh",
+    "append_to_recording",
     "closed_loop_channels", "default_blueprint", "default_recording_path", "file_sha256",
     "flight_summary_markdown", "matrix_markdown", "package_versions", "record_closed_loop",
     "record_flight_log", "recording_target", "viewer_listening", "write_flight_log", "write_rrd",
@@ -328,6 +329,7 @@ class Recorder:
         self.rows = 0
         self.status: str | None = None
         self._rec = None
+        self.recording_id: str | None = None
         self._layout: FlightLayout | None = None
         self._params: Params | None = None
         self._buf: list[tuple[np.ndarray, ...]] = []
@@ -397,6 +399,7 @@ class Recorder:
             raise RecordingError("recorder: no file and no viewer to record to")
         rec.set_sinks(*sinks, default_blueprint=bp)
         self._rec = rec
+        self.recording_id = rec.get_recording_id()
         if self.name:
             rec.send_recording_name(self.name)
         props = {"format": "flightsim-recording-1", "aircraft": lay.aircraft,
@@ -465,21 +468,8 @@ class Recorder:
     # --- properties and documents ------------------------------------------------------
     def set_properties(self, props: Mapping[str, Any]) -> None:
         """Send recording properties under ``flightsim`` (str, numbers, lists; dicts as JSON)."""
-        import rerun as rr
-
         self._need_open()
-        values = {}
-        for k, v in props.items():
-            if isinstance(v, dict):
-                v = json.dumps(v, default=float)
-            elif isinstance(v, np.ndarray):
-                v = v.tolist()
-            elif isinstance(v, bool):
-                v = str(v).lower()
-            elif v is None:
-                v = ""
-            values[k] = v
-        self._rec.send_property("flightsim", rr.AnyValues(**values))
+        _send_properties(self._rec, props)
 
     def log_summary_markdown(self, text: str) -> None:
         """Set the ``/summary`` markdown document (replaces an earlier one)."""
@@ -734,6 +724,49 @@ class Recorder:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self.close(exit_status(exc_type, exc))
+
+
+def _send_properties(rec, props: Mapping[str, Any]) -> None:
+    """Recording properties under ``flightsim``: str, numbers, lists; dicts as JSON, booleans as
+    ``"true"``/``"false"``, None as ``""``."""
+    import rerun as rr
+
+    values = {}
+    for k, v in props.items():
+        if isinstance(v, dict):
+            v = json.dumps(v, default=float)
+        elif isinstance(v, np.ndarray):
+            v = v.tolist()
+        elif isinstance(v, bool):
+            v = str(v).lower()
+        elif v is None:
+            v = ""
+        values[k] = v
+    rec.send_property("flightsim", rr.AnyValues(**values))
+
+
+def append_to_recording(path: str | Path, recording_id: str, *, summary: str | None = None,
+                        properties: Mapping[str, Any] | None = None,
+                        application_id: str = "flightsim") -> Path:
+    """Write more of a closed recording to a file of its own: the summary and the properties a
+    run knows only at its end (its verdict), for flights closed as soon as they were written.
+
+    The file holds the same recording (``recording_id``); joined with the flight's own file
+    (``rerun rrd filter``/``merge``, see :func:`flightsim.scenario_recording.merge_recordings`)
+    it is one recording whose summary and properties are these (the later ones win).
+    """
+    import rerun as rr
+
+    path = Path(path)
+    rec = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False)
+    rec.set_sinks(rr.FileSink(str(path)))
+    if summary is not None:
+        rec.log("summary", rr.TextDocument(summary, media_type=rr.MediaType.MARKDOWN), static=True)
+    if properties:
+        _send_properties(rec, properties)
+    rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+    rec.disconnect()
+    return path
 
 
 def exit_status(exc_type, exc) -> str | None:

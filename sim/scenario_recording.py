@@ -136,10 +136,86 @@ def _start(job: RecordingJob, path: Path | None, spawn: bool, connect: str | Non
     return rec
 
 
+def _write(job: RecordingJob, path: Path) -> str:
+    """Write one job to a file, whole, on this thread; returns its recording id."""
+    from .recording import Recorder
+
+    log = job.log
+    ned = log.layout.ned(log.X)
+    rec = Recorder(path, name=job.name)
+    with rec:  # closed, and so readable, whatever happens
+        rec.begin(log.layout, channels=job.channels, properties=job.properties, summary=job.summary,
+                  path_ned=ned - ned[0])
+        rec.log_flight_log(log)
+        for ch, (cmd, y, lin) in job.series.items():
+            rec.log_channel(ch, log.t, command=cmd, nonlinear=y, linear=lin)
+        rec.status = log.status
+    return rec.recording_id
+
+
+class _Joiner:
+    """One ``rerun rrd filter`` that reads a run's recordings from its stdin as each one is
+    complete and writes them all, as they are, to one file.
+
+    Rerun's reader takes several recordings one after another on a stream, and the filter
+    writes as it reads: the decoding and re-encoding that joining the files costs (0.14 s for
+    the main job's 21 MB) is done on the other core while the run flies, not at its end.
+    """
+
+    def __init__(self, out: Path) -> None:
+        cmd = rerun_command()
+        if cmd is None:
+            raise OSError("no rerun tool")
+        self.out = out
+        self.error: str | None = None
+        self.fed: list[Path] = []
+        self._lock = threading.Lock()
+        self._proc = subprocess.Popen([*cmd, "rrd", "filter", "-o", str(out)], stdin=subprocess.PIPE,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def feed(self, path: Path) -> None:
+        """Send one complete recording file (whole, in call order; a failure is kept, not raised)."""
+        with self._lock:
+            if self.error is not None:
+                return
+            try:
+                with open(path, "rb") as f:
+                    shutil.copyfileobj(f, self._proc.stdin, 1 << 20)
+                self.fed.append(path)
+            except (OSError, ValueError) as exc:
+                self.error = f"{type(exc).__name__}: {exc}"
+
+    def close(self, timeout: float = 300.0) -> bool:
+        """End the input and wait for the file; whether it holds everything fed."""
+        with self._lock:
+            try:
+                self._proc.stdin.close()
+            except OSError as exc:
+                self.error = self.error or f"{type(exc).__name__}: {exc}"
+        try:
+            rc = self._proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            return False
+        return rc == 0 and self.error is None and self.out.is_file()
+
+    def kill(self) -> None:
+        if self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait()
+
+
 class FlightWriter:
-    """The recordings of one run's flights, where Rerun is: each begun when its job arrives (on a
-    recorder thread of its own, so they are written side by side), all closed, ordered and placed
-    at ``target`` (merged) by :meth:`finish`.
+    """The recordings of one run's flights, where Rerun is, joined into one file at ``target``.
+
+    A flight that goes to a file only is written whole when its job arrives, one after another
+    on the writer's thread (side by side they only took turns at the interpreter, slower), then
+    handed to a :class:`_Joiner` that writes the run's file as the flights come. One that feeds a
+    viewer too is written on a recorder thread of its own, and joined once it is closed.
+    What the run knows only at its end (the summary, the verdict) :meth:`finish` writes as a
+    short continuation of each flight's recording (:func:`flightsim.recording.append_to_recording`),
+    then the joined file is placed at ``target``. Without the ``rerun`` tool, or when it fails,
+    the files are merged at the end instead (:func:`place_files`).
 
     Parameters
     ----------
@@ -155,6 +231,17 @@ class FlightWriter:
         self.notes: list[str] = []
         self._tmpdir = Path(tempfile.mkdtemp(prefix="flightsim-rrd-")) if target is not None else None
         self._open: dict[int, tuple[Any, Path | None]] = {}
+        self._closing: dict[int, threading.Thread] = {}
+        self._errors: dict[int, BaseException] = {}
+        self._ids: dict[int, str] = {}
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._writer: threading.Thread | None = None
+        self._joiner: _Joiner | None = None
+        if self._tmpdir is not None:
+            try:
+                self._joiner = _Joiner(self._tmpdir / "joined.rrd")
+            except OSError:
+                self._joiner = None
         # the live flights started the viewer (options.live): these join it, or start it if none did
         self._spawn_first = spawn and not _viewer_up()
         self._viewer = spawn and not self._spawn_first
@@ -168,6 +255,14 @@ class FlightWriter:
         con = self.connect if self.connect is not None else ("default" if self._viewer else None)
         if path is None and con is None and not sp:
             return
+        if path is not None and con is None and not sp:  # a file only: written in turn
+            self._open[key] = (None, path)
+            self._jobs.put((key, job, path))
+            if self._writer is None:
+                self._writer = threading.Thread(target=self._write_files, daemon=True,
+                                                name="flightsim-recording-writer")
+                self._writer.start()
+            return
         self._open[key] = (_start(job, path, sp, con), path)
         if sp:  # the later ones connect once it listens (if it started: a display is needed)
             self._spawn_first = False
@@ -175,38 +270,89 @@ class FlightWriter:
             self._viewer = _viewer_up()
             if not self._viewer:
                 self.notes.append("the Rerun viewer did not start (no display?): recorded to the file only")
+        if path is not None:
+            th = threading.Thread(target=self._close_and_join, args=(key,), daemon=True,
+                                  name="flightsim-recording-close")
+            self._closing[key] = th
+            th.start()
+
+    def _write_files(self) -> None:
+        while True:
+            item = self._jobs.get()
+            if item is None:
+                return
+            key, job, path = item
+            try:
+                self._ids[key] = _write(job, path)
+            except BaseException as exc:  # reported by finish (what was written is closed)
+                self._errors[key] = exc
+                continue
+            if self._joiner is not None:
+                self._joiner.feed(path)
+
+    def _close_and_join(self, key: int) -> None:
+        rec, path = self._open[key]
+        try:
+            rec.close()
+        except BaseException as exc:  # reported by finish (the file is closed all the same)
+            self._errors[key] = exc
+            return
+        self._ids[key] = rec.recorder.recording_id
+        if self._joiner is not None:
+            self._joiner.feed(path)
 
     def finish(self, order: Sequence[int] | None = None, summary: str | None = None,
                properties: Mapping[str, Any] | None = None) -> tuple[list[str], list[str]]:
-        """Send ``summary`` and ``properties`` to every recording, close them all, then place the
-        files of ``order`` (default: every one, in the order added) at the target.
-        Returns (files written, notes)."""
+        """Give every recording ``summary`` and ``properties``, close them all, then place the
+        run's file at the target (the flights of ``order``, default every one in the order added,
+        when they have to be merged). Returns (files written, notes)."""
+        from .recording import append_to_recording
+
         try:
-            errors = []
-            for rec, _ in self._open.values():
+            if self._writer is not None:
+                self._jobs.put(None)
+                self._writer.join()
+            for th in self._closing.values():
+                th.join()
+            errors = list(self._errors.values())
+            keys = list(self._open) if order is None else [k for k in order if k in self._open]
+            ends = []
+            for k in keys:
+                rec, path = self._open[k]
                 try:
-                    if summary is not None:
-                        rec.log_summary_markdown(summary)
-                    if properties:
-                        rec.set_properties(dict(properties))
+                    if path is None:  # a viewer only: still open, it gets them itself
+                        if summary is not None:
+                            rec.log_summary_markdown(summary)
+                        if properties:
+                            rec.set_properties(dict(properties))
+                        rec.close()
+                    elif (summary is not None or properties) and k not in self._errors:
+                        end = append_to_recording(self._tmpdir / f"{k:03d}-end.rrd", self._ids[k],
+                                                  summary=summary, properties=properties)
+                        ends.append(end)
+                        if self._joiner is not None:
+                            self._joiner.feed(end)
                 except Exception as exc:  # close them all, then report the first failure
-                    errors.append(exc)
-                try:
-                    rec.close()
-                except Exception as exc:
                     errors.append(exc)
             if errors:
                 raise errors[0]
-            keys = list(self._open) if order is None else [k for k in order if k in self._open]
             files = [p for p in (self._open[k][1] for k in keys) if p is not None]
             if self.target is None or not files:
                 return [], self.notes
-            placed, merged = place_files(files, self.target)
+            j = self._joiner
+            self._joiner = None
+            if j is not None and j.close() and set(j.fed) >= set(files + ends):
+                self.target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.move(str(j.out), self.target)
+                return [str(self.target)], self.notes
+            placed, merged = place_files(files + ends, self.target)
             if not merged:
                 self.notes.append("the rerun tool could not merge the files: one recording file per flight")
             return [str(f) for f in placed], self.notes
         finally:
             self._open = {}
+            if self._joiner is not None:
+                self._joiner.kill()
             if self._tmpdir is not None:
                 shutil.rmtree(self._tmpdir, ignore_errors=True)
 

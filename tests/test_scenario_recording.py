@@ -48,6 +48,62 @@ def test_the_recording_process_writes_what_this_process_would(f86_quick):
     for k in a:
         np.testing.assert_array_equal(a[k][0], b[k][0], err_msg=str(k))
         np.testing.assert_array_equal(a[k][1], b[k][1], err_msg=str(k))
+    # the summary and the verdict, sent there when the run ended, are each flight's as here
+    assert _ends(tmp / "proc.rrd") == _ends(tmp / "here.rrd")
+
+
+def _ends(path):
+    """Each flight's summary and properties (but the versions), by flight."""
+    return {r.properties["flight"]: (r.texts, {k: v for k, v in r.properties.items() if k != "versions"})
+            for r in open_recordings(path)}
+
+
+def _jobs(result):
+    from flightsim.scenario_recording import recording_job, run_properties
+
+    base = run_properties(result.name, RunOptions(quick=True))
+    return [recording_job(rf, result.name, base) for rf in result.record]
+
+
+def test_a_runs_file_is_joined_as_its_flights_come(f86_quick, tmp_path, monkeypatch):
+    """Each flight is closed once written and joined into the run's file at once; the summary
+    and verdict follow as a continuation of each recording: one file, each flight once, with
+    the end's summary and properties, and no merge at the end."""
+    import flightsim.scenario_recording as sr
+
+    result, _, _ = f86_quick
+    monkeypatch.setattr(sr, "merge_recordings", lambda *a: pytest.fail("merged at the end"))
+    w = sr.FlightWriter(tmp_path / "run.rrd")
+    for k, job in enumerate(_jobs(result)):
+        w.add(k, job)
+    files, notes = w.finish(None, "# the end", {"passed": True, "run": "completed"})
+    assert files == [str(tmp_path / "run.rrd")] and not notes
+    ends = _ends(tmp_path / "run.rrd")
+    assert sorted(ends) == sorted(rf.label for rf in result.record)
+    for texts, props in ends.values():
+        assert texts == {"/summary": "# the end"}
+        assert (props["passed"], props["run"], props["status"]) == ("true", "completed", "completed")
+    assert len(open_recordings(tmp_path / "run.rrd")) == len(result.record)
+    assert not list(tmp_path.glob("flightsim-rrd-*"))
+
+
+def test_without_the_joiner_the_flights_are_merged_at_the_end(f86_quick, tmp_path, monkeypatch):
+    import flightsim.scenario_recording as sr
+
+    result, _, _ = f86_quick
+
+    def no_tool(out):
+        raise OSError("no rerun tool")
+
+    monkeypatch.setattr(sr, "_Joiner", no_tool)
+    w = sr.FlightWriter(tmp_path / "run.rrd")
+    for k, job in enumerate(_jobs(result)):
+        w.add(k, job)
+    files, _ = w.finish(None, "# merged", {"passed": False})
+    assert files == [str(tmp_path / "run.rrd")]
+    ends = _ends(tmp_path / "run.rrd")
+    assert len(ends) == len(result.record)
+    assert all(t == {"/summary": "# merged"} and p["passed"] == "false" for t, p in ends.values())
 
 
 def test_the_recording_process_writes_without_the_dynamics(f86_quick):
