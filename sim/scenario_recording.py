@@ -1,28 +1,33 @@
-"""Writing a scenario's recording: one Rerun recording per flight, merged into one file.
+"""Writing a scenario's recording: one Rerun recording per flight, joined into one file.
 
 A run's recording is a :class:`RunRecording`. A scenario hands it each flight worth watching
 as soon as that flight is flown (:meth:`flightsim.scenario.ScenarioResult.record_flight`);
 flights a scenario only lists in ``result.record`` are handed over when the run ends. Each
 flight becomes its own recording (its blueprint, its timeline from 0) named
 ``"<scenario>: <label>"``, kept at most :data:`flightsim.scenario.RECORDING_MAX_HZ` rows per
-second of flight and written on a recorder thread of its own (:class:`FlightWriter`). When the
-run ends, the summary (metrics, verdict) goes into each, they are closed and written into
-one file at ``options.rrd`` by the Rerun tool (:func:`merge_recordings`; Rerun files cannot be
-concatenated: each ends with a footer that indexes it).
+second of flight (:class:`FlightWriter`). It is written whole as soon as it arrives, closed,
+and streamed into one ``rerun rrd filter`` that writes the run's file as the flights come
+(Rerun files cannot be concatenated: each ends with a footer that indexes it; that tool reads
+several from one stream). When the run ends, its summary and verdict follow as a short
+continuation of each flight's recording (same recording id), or go in with a flight not
+written yet; the joined file is then placed at ``options.rrd``. Without the tool's filter the
+flights' files are merged at the end (:func:`merge_recordings`).
 
 When the recording only goes to a file, it is written by a :class:`RecordingProcess`: a
 second Python process, started before the scenario is even imported
 (:func:`prestart`), that imports Rerun (half a second) on the other core and writes each
-flight while this process designs and flies the next. The flights' data (decimated logs,
-channel series, properties) cross as pickles on a thread of this process; nothing of the run
-waits for Rerun but the closing and merging at the end. If the run stops early (an error,
-Ctrl-C), what was flown is still closed and placed at ``options.rrd``. A viewer
+flight while this process designs and flies the next. The flights' data (decimated rows with
+their layout, channel series, properties: plain data, so that process never imports the
+dynamics) cross as pickles on a thread of this process; what the run waits for at its end is
+the flights it flew last, the summary, and the joined file's last bytes. If the run stops early
+(an error, Ctrl-C), what was flown is still closed and placed at ``options.rrd``. A viewer
 (``--spawn``/``--connect``) is fed from this process, as the live flights are.
 """
 
 from __future__ import annotations
 
 import atexit
+import dataclasses
 import importlib
 import importlib.util
 import math
@@ -159,7 +164,8 @@ class _Joiner:
 
     Rerun's reader takes several recordings one after another on a stream, and the filter
     writes as it reads: the decoding and re-encoding that joining the files costs (0.14 s for
-    the main job's 21 MB) is done on the other core while the run flies, not at its end.
+    the main job's 21 MB) is done by that process while the run flies, not at its end. The
+    files are fed from a thread of this one (the pipe goes at the filter's pace), in order.
     """
 
     def __init__(self, out: Path) -> None:
@@ -169,29 +175,38 @@ class _Joiner:
         self.out = out
         self.error: str | None = None
         self.fed: list[Path] = []
-        self._lock = threading.Lock()
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._proc = subprocess.Popen([*cmd, "rrd", "filter", "-o", str(out)], stdin=subprocess.PIPE,
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self._thread = threading.Thread(target=self._pump, daemon=True, name="flightsim-recording-join")
+        self._thread.start()
 
-    def feed(self, path: Path) -> None:
-        """Send one complete recording file (whole, in call order; a failure is kept, not raised)."""
-        with self._lock:
+    def _pump(self) -> None:
+        while True:
+            path = self._queue.get()
+            if path is None:
+                break
             if self.error is not None:
-                return
+                continue
             try:
                 with open(path, "rb") as f:
                     shutil.copyfileobj(f, self._proc.stdin, 1 << 20)
                 self.fed.append(path)
             except (OSError, ValueError) as exc:
                 self.error = f"{type(exc).__name__}: {exc}"
+        try:
+            self._proc.stdin.close()
+        except OSError as exc:
+            self.error = self.error or f"{type(exc).__name__}: {exc}"
+
+    def feed(self, path: Path) -> None:
+        """Send one complete recording file, whole, after those sent before (returns at once)."""
+        self._queue.put(path)
 
     def close(self, timeout: float = 300.0) -> bool:
         """End the input and wait for the file; whether it holds everything fed."""
-        with self._lock:
-            try:
-                self._proc.stdin.close()
-            except OSError as exc:
-                self.error = self.error or f"{type(exc).__name__}: {exc}"
+        self._queue.put(None)
+        self._thread.join(timeout)
         try:
             rc = self._proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -203,6 +218,7 @@ class _Joiner:
         if self._proc.poll() is None:
             self._proc.kill()
             self._proc.wait()
+        self._queue.put(None)
 
 
 class FlightWriter:
@@ -236,6 +252,11 @@ class FlightWriter:
         self._ids: dict[int, str] = {}
         self._jobs: queue.SimpleQueue = queue.SimpleQueue()
         self._writer: threading.Thread | None = None
+        # the run's end (summary, properties) once finish() has it; flights written after that
+        # carry it themselves and need no continuation
+        self._end: tuple[str | None, Mapping[str, Any] | None] | None = None
+        self._end_lock = threading.Lock()
+        self._with_end: set[int] = set()
         self._joiner: _Joiner | None = None
         if self._tmpdir is not None:
             try:
@@ -282,6 +303,12 @@ class FlightWriter:
             if item is None:
                 return
             key, job, path = item
+            with self._end_lock:
+                if self._end is not None:
+                    summary, props = self._end
+                    job = dataclasses.replace(job, summary=summary if summary is not None else job.summary,
+                                              properties={**job.properties, **(props or {})})
+                    self._with_end.add(key)
             try:
                 self._ids[key] = _write(job, path)
             except BaseException as exc:  # reported by finish (what was written is closed)
@@ -309,6 +336,8 @@ class FlightWriter:
         from .recording import append_to_recording
 
         try:
+            with self._end_lock:
+                self._end = (summary, properties)
             if self._writer is not None:
                 self._jobs.put(None)
                 self._writer.join()
@@ -326,7 +355,8 @@ class FlightWriter:
                         if properties:
                             rec.set_properties(dict(properties))
                         rec.close()
-                    elif (summary is not None or properties) and k not in self._errors:
+                    elif ((summary is not None or properties) and k not in self._errors
+                          and k not in self._with_end):
                         end = append_to_recording(self._tmpdir / f"{k:03d}-end.rrd", self._ids[k],
                                                   summary=summary, properties=properties)
                         ends.append(end)
@@ -643,6 +673,35 @@ def _receive(stream) -> bytes:
     return body
 
 
+def _warm_up() -> None:
+    """Write a throw-away three-row recording, so that the first flight's is not the one that
+    pays Rerun's first-use costs (its lazy imports, the first blueprint, sink and chunk: 35 ms
+    of 55 for a short flight's recording); done while the parent still designs."""
+    from .recording import Recorder
+    from .recording_layout import ControlLayout, FlightLayout, FlightRows
+    from .recording_view import STATE_GROUPS
+
+    outputs = tuple(dict.fromkeys([n for _, names, *_ in STATE_GROUPS for n in names] + ["elevator"]))
+    lay = FlightLayout(aircraft="warm-up", aircraft_file="", aircraft_sha256="", span_ft=30.0, cbar_ft=7.0,
+                       speed_fps=300.0, state_names=("north", "east", "down", "q0", "q1", "q2", "q3"),
+                       output_names=outputs, input_names=("elevator",),
+                       controls={"elevator": ControlLayout("surface", -0.3, 0.3)})
+    X = np.zeros((3, lay.nx))
+    X[:, 3] = 1.0
+    t = np.array([0.0, 0.02, 0.04])
+    rows = FlightRows(t=t, X=X, Y=np.zeros((3, lay.ny)), U=np.zeros((3, 1)), layout=lay)
+    tmp = Path(tempfile.mkdtemp(prefix="flightsim-warm-"))
+    try:
+        with Recorder(tmp / "warm.rrd", name="warm-up") as rec:
+            rec.begin(lay, channels={"phi": "rad"}, summary="warm-up", path_ned=X[:, :3])
+            rec.log_flight_log(rows)
+            rec.log_channel("phi", t, command=t, nonlinear=t, linear=t)
+    except Exception:  # noqa: BLE001 (only a head start: the real flights report their own errors)
+        pass
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def _serve(inp, out) -> None:
     """The recording process: import Rerun at once, then run what is sent until told to stop.
 
@@ -657,6 +716,8 @@ def _serve(inp, out) -> None:
         from . import recording, streaming  # noqa: F401
     except ImportError:
         pass
+    else:
+        _warm_up()
     while True:
         try:
             msg = _receive(inp)

@@ -65,18 +65,36 @@ def _jobs(result):
     return [recording_job(rf, result.name, base) for rf in result.record]
 
 
-def test_a_runs_file_is_joined_as_its_flights_come(f86_quick, tmp_path, monkeypatch):
+@pytest.mark.parametrize("written", ["before the end", "after the end"])
+def test_a_runs_file_is_joined_as_its_flights_come(f86_quick, tmp_path, monkeypatch, written):
     """Each flight is closed once written and joined into the run's file at once; the summary
-    and verdict follow as a continuation of each recording: one file, each flight once, with
-    the end's summary and properties, and no merge at the end."""
+    and verdict follow as a continuation of each recording (or, for a flight not written yet
+    when the run ends, go in with it): one file, each flight once, with the end's summary and
+    properties, and no merge at the end."""
     import flightsim.scenario_recording as sr
 
     result, _, _ = f86_quick
     monkeypatch.setattr(sr, "merge_recordings", lambda *a: pytest.fail("merged at the end"))
     w = sr.FlightWriter(tmp_path / "run.rrd")
-    for k, job in enumerate(_jobs(result)):
+    if written == "after the end":
+        write = sr._write
+
+        def late(job, path):
+            while w._end is None:
+                time.sleep(0.005)
+            return write(job, path)
+
+        monkeypatch.setattr(sr, "_write", late)
+    jobs = _jobs(result)
+    for k, job in enumerate(jobs):
         w.add(k, job)
+    if written == "before the end":
+        deadline = time.monotonic() + 60.0
+        while len(w._ids) < len(jobs) and time.monotonic() < deadline:
+            time.sleep(0.01)
     files, notes = w.finish(None, "# the end", {"passed": True, "run": "completed"})
+    # held until the end came, the first flight got a continuation; the others, still queued, not
+    assert w._with_end == (set(range(1, len(jobs))) if written == "after the end" else set())
     assert files == [str(tmp_path / "run.rrd")] and not notes
     ends = _ends(tmp_path / "run.rrd")
     assert sorted(ends) == sorted(rf.label for rf in result.record)

@@ -18,10 +18,11 @@ second, once per process) is not in them. ``--cli`` times whole commands with
 ``--no-rrd`` and with ``--rrd``, interleaved: ``flightsim simulate``, ``flightsim fly
 f86-glidepath-airspeed --quick`` and the README's main job ``flightsim fly
 x15-lateral-decoupling``. There a second process, started first thing, imports Rerun and
-writes each flight while the command flies the next (``flightsim.scenario_recording``), so
-what the recording adds is its share of the machine while both run, the closing and merging
-at the end, and, for a command shorter than Rerun's import (``simulate``: under a second),
-the rest of that import.
+writes each flight while the command flies the next, joining them into the run's file as
+they come (``flightsim.scenario_recording``), so what the recording adds is its share of the
+machine while both run, the flights that end a run (written after it flew them) and the
+summary at the end, and, for a command shorter than Rerun's import (``simulate``: under a
+second), the rest of that import.
 
 Usage: python tools/bench_recording.py [--quick] [--json] [--repeats N] [--seconds S] [--chunk S]
                                        [--cli] [--cli-repeats N]
