@@ -25,7 +25,7 @@ summary at the end, and, for a command shorter than Rerun's import (``simulate``
 second), the rest of that import.
 
 Usage: python tools/bench_recording.py [--quick] [--json] [--repeats N] [--seconds S] [--chunk S]
-                                       [--cli] [--cli-repeats N]
+                                       [--cli] [--cli-repeats N] [--cli-only simulate|fly|main] [--no-flights]
 """
 
 from __future__ import annotations
@@ -157,34 +157,48 @@ def measure(seconds: float, repeats: int, chunk_s: float) -> dict:
 CLI_COMMANDS = {
     "simulate": ["simulate", "f86", "--no-trim", "--duration", "{seconds}"],
     "fly": ["fly", "f86-glidepath-airspeed", "--quick"],
-    "main job": ["fly", "x15-lateral-decoupling"],
+    "main": ["fly", "x15-lateral-decoupling"],
 }
 
 
-def measure_cli(seconds: float, repeats: int) -> dict:
+def measure_cli(seconds: float, repeats: int, only: list[str] | None = None) -> dict:
     """Whole ``flightsim`` commands, with and without their recording (Rerun's import included), s."""
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         for key, words in CLI_COMMANDS.items():
+            if only and key not in only:
+                continue
             base = [sys.executable, "-m", "flightsim.cli"] + [w.format(seconds=seconds) for w in words]
 
             def run(extra, base=base):
+                """Wall time and CPU time (user + system, of the command and every process it
+                waited for: the recording process, the rerun tool) of one run, s."""
+                try:
+                    import resource
+                except ImportError:  # not on Unix: no CPU times
+                    resource = None
+                r0 = resource.getrusage(resource.RUSAGE_CHILDREN) if resource else None
+                t0 = time.perf_counter()
                 subprocess.run(base + extra, cwd=tmp, check=False, capture_output=True)
+                wall = time.perf_counter() - t0
+                if resource is None:
+                    return wall, math.nan
+                r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
             run(["--no-rrd"])
-            pairs = []
+            pairs, cpu = [], []
             for _ in range(repeats):  # interleaved: the machine's drift hits both alike
-                t0 = time.perf_counter()
-                run(["--no-rrd"])
-                t1 = time.perf_counter()
-                run(["--rrd", "f.rrd"])
-                pairs.append((t1 - t0, time.perf_counter() - t1))
+                (wa, ca), (wb, cb) = run(["--no-rrd"]), run(["--rrd", "f.rrd"])
+                pairs.append((wa, wb))
+                cpu.append((ca, cb))
             without = float(np.median([p[0] for p in pairs]))
             with_ = float(np.median([p[1] for p in pairs]))
             out[key] = {"command": " ".join(["flightsim"] + base[3:]), "without_s": without,
                         "with_s": with_, "overhead_percent": 100.0 * (with_ / without - 1.0),
                         "paired_overhead_percent": 100.0 * float(np.median([b / a - 1.0 for a, b in pairs])),
-                        "runs": repeats}
+                        "cpu_without_s": float(np.median([c[0] for c in cpu])),
+                        "cpu_with_s": float(np.median([c[1] for c in cpu])), "runs": repeats}
     return out
 
 
@@ -200,32 +214,39 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cli", action="store_true", help="also time whole commands (simulate, fly)")
     ap.add_argument("--cli-repeats", type=int, default=None,
                     help="interleaved runs of each whole command (default: repeats/2, 3 to 7)")
+    ap.add_argument("--cli-only", action="append", choices=sorted(CLI_COMMANDS), default=None,
+                    help="time only this whole command (repeatable): simulate, fly (the F-86 "
+                         "scenario, quick) or main (the README's main job)")
+    ap.add_argument("--no-flights", action="store_true",
+                    help="skip the in-process flights (with --cli: whole commands only)")
     a = ap.parse_args(argv)
     from flightsim.streaming import FILE_CHUNK_S
 
     seconds, repeats = (2.0, 1) if a.quick else (a.seconds, a.repeats)
     chunk = a.chunk or FILE_CHUNK_S
     res = {"seconds": seconds, "repeats": repeats, "chunk_s": chunk,
-           "flights": measure(seconds, repeats, chunk)}
-    if a.cli:
-        res["cli"] = measure_cli(seconds, a.cli_repeats or max(3, min(7, repeats // 2)))
+           "flights": {} if a.no_flights else measure(seconds, repeats, chunk)}
+    if a.cli or a.cli_only:
+        res["cli"] = measure_cli(seconds, a.cli_repeats or max(3, min(7, repeats // 2)), a.cli_only)
     if a.json:
         print(json.dumps(res, indent=2))
         return 0
-    print(f"Recording overhead, {seconds:g} s flights, medians of {repeats} interleaved runs:")
-    print(f"  {'flight':12s} {'rows':>6s} {'flight [s]':>11s} {'+after [s]':>11s} {'overhead':>9s} "
-          f"{'streamed [s]':>13s} {'overhead':>9s} {'file':>8s}")
-    for k, r in res["flights"].items():
-        st = (f"{r['streamed_s']:13.4f} {r['streamed_overhead_percent']:8.1f}%" if "streamed_s" in r
-              else f"{'-':>13s} {'-':>9s}")
-        print(f"  {k:12s} {r['rows']:6d} {r['flight_s']:11.4f} {r['recording_s']:11.4f} "
-              f"{r['overhead_percent']:8.1f}% {st} {r['rrd_bytes'] / 1e6:6.2f}MB")
-    print(f"  after: recorded once the flight is over; streamed: recorded from a thread while it flies "
-          f"({chunk:g} s chunks), until the file is closed")
+    if res["flights"]:
+        print(f"Recording overhead, {seconds:g} s flights, medians of {repeats} interleaved runs:")
+        print(f"  {'flight':12s} {'rows':>6s} {'flight [s]':>11s} {'+after [s]':>11s} {'overhead':>9s} "
+              f"{'streamed [s]':>13s} {'overhead':>9s} {'file':>8s}")
+        for k, r in res["flights"].items():
+            st = (f"{r['streamed_s']:13.4f} {r['streamed_overhead_percent']:8.1f}%" if "streamed_s" in r
+                  else f"{'-':>13s} {'-':>9s}")
+            print(f"  {k:12s} {r['rows']:6d} {r['flight_s']:11.4f} {r['recording_s']:11.4f} "
+                  f"{r['overhead_percent']:8.1f}% {st} {r['rrd_bytes'] / 1e6:6.2f}MB")
+        print(f"  after: recorded once the flight is over; streamed: recorded from a thread while it flies "
+              f"({chunk:g} s chunks), until the file is closed")
     for c in res.get("cli", {}).values():
         print(f"  {c['command']} (whole command, medians of {c['runs']}): {c['without_s']:.3f} s without, "
               f"{c['with_s']:.3f} s with a recording ({c['overhead_percent']:+.1f}%; median of the "
-              f"interleaved pairs' ratios {c['paired_overhead_percent']:+.1f}%)")
+              f"interleaved pairs' ratios {c['paired_overhead_percent']:+.1f}%); CPU time (all its "
+              f"processes) {c['cpu_without_s']:.2f} s without, {c['cpu_with_s']:.2f} s with")
     return 0
 
 
