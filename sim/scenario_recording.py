@@ -34,6 +34,7 @@ import math
 import os
 import pickle
 import queue
+import select
 import shutil
 import signal
 import subprocess
@@ -673,6 +674,14 @@ def _receive(stream) -> bytes:
     return body
 
 
+def _waiting(inp) -> bool:
+    """Whether something has been sent to this process already."""
+    try:
+        return bool(select.select([inp], [], [], 0)[0])
+    except (OSError, ValueError):
+        return False
+
+
 def _warm_up() -> None:
     """Write a throw-away three-row recording, so that the first flight's is not the one that
     pays Rerun's first-use costs (its lazy imports, the first blueprint, sink and chunk: 35 ms
@@ -717,7 +726,8 @@ def _serve(inp, out) -> None:
     except ImportError:
         pass
     else:
-        _warm_up()
+        if not _waiting(inp):  # a flight already sent (a short command) goes first
+            _warm_up()
     while True:
         try:
             msg = _receive(inp)
