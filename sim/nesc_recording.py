@@ -29,6 +29,7 @@ import numpy as np
 
 from .nesc import WRAPPED, CaseComparison, Trajectory, _wrap, reference_values
 from .recording import TIMELINE, package_versions
+from .recording_view import time_axis
 
 __all__ = ["GROUPS", "case_blueprint", "case_summary_markdown", "group_of", "record_case", "record_cases"]
 
@@ -106,10 +107,12 @@ def case_blueprint(signals: Sequence[str], compared: Sequence[str], has_path: bo
     summary beside."""
     import rerun.blueprint as rrb
 
+    axis = time_axis()  # the whole case, zoomed together
+
     def tabs(prefix, names, name):
         groups = []
         for g, _ in GROUPS:
-            views = [rrb.TimeSeriesView(origin=f"/{prefix}/{_entity(n)}", name=n) for n in names
+            views = [rrb.TimeSeriesView(origin=f"/{prefix}/{_entity(n)}", name=n, axis_x=axis) for n in names
                      if group_of(n) == g]
             if views:
                 groups.append(rrb.Grid(*views, name=g))

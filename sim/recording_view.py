@@ -97,6 +97,16 @@ def _display_unit(unit: str) -> str:
     return unit.replace("rad", "deg") if unit.startswith("rad") else unit
 
 
+def time_axis():
+    """The time axis of a flight's plots: the whole flight (so far, when it streams), linked
+    across the plots so that zooming one zooms them all."""
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    whole = rr.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
+    return rrb.TimeAxis(view_range=whole, link=rrb.components.LinkAxis.LinkToGlobal)
+
+
 def default_blueprint(params: Params | FlightLayout, channels: Mapping[str, str] | Sequence[str] = (),
                       overlay: bool = False, path_ned: np.ndarray | None = None):
     """The layout a user wants: a plot per channel (or per state group), the controls, 3-D, summary.
@@ -122,15 +132,19 @@ def default_blueprint(params: Params | FlightLayout, channels: Mapping[str, str]
         extra = [f"+ /recorded/{entity.split('/', 1)[1]}/**"] if overlay else []
         return [f"+ /{entity}", *extra]
 
-    states = [rrb.TimeSeriesView(contents=contents(e), name=f"{', '.join(labels)} [{u}]")
+    # every plot shows the whole flight (the viewer would otherwise follow the time cursor with a
+    # window of its own, opening a finished flight on its last minute), their time axes linked
+    axis = time_axis()
+    states = [rrb.TimeSeriesView(contents=contents(e), name=f"{', '.join(labels)} [{u}]", axis_x=axis)
               for e, _names, _deg, labels, u in STATE_GROUPS]
-    plots = [rrb.TimeSeriesView(origin=f"/channels/{c}", name=f"{c} [{_display_unit(u)}]")
+    plots = [rrb.TimeSeriesView(origin=f"/channels/{c}", name=f"{c} [{_display_unit(u)}]", axis_x=axis)
              for c, u in channels.items()]
     ctl = []
     for c in lay.input_names:
         unit = "deg" if lay.controls[c].kind == "surface" else "0..1"
         extra = [f"+ /recorded/controls/{c}"] if overlay else []
         ctl.append(rrb.TimeSeriesView(contents=[f"+ /controls/{c}/**", *extra], name=f"{c} [{unit}]",
+                                      axis_x=axis,
                                       plot_legend=rrb.PlotLegend(visible=False)))
     everything_so_far = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
                                              end=rrb.TimeRangeBoundary.cursor_relative())

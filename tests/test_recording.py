@@ -171,6 +171,18 @@ def test_default_blueprint_has_a_view_per_channel_controls_3d_and_summary(f86, t
     assert {"V [ft/s]", "α, β [deg]", "φ, θ, ψ, γ [deg]", "p, q, r [deg/s]", "h [ft]", "n_z [g]",
             "elevator [deg]", "aileron [deg]", "rudder [deg]", "throttle [0..1]"} <= names
     assert kinds.count("TimeSeries") == 10
+    # every plot opens on the whole flight (not the viewer's window at the time cursor, which
+    # opens a finished flight on its end), its time axis linked to the others'
+    axes = []
+    reader = RrdReader(path)
+    for store in reader.blueprints():
+        for ch in reader.stream(store=store):
+            if ch.entity_path.endswith("/TimeAxis"):
+                rb = ch.to_record_batch()
+                axes.append((rb.column("TimeAxis:link").to_pylist()[-1],
+                             rb.column("TimeAxis:view_range").to_pylist()[-1]))
+    assert len(axes) == 10
+    assert all(link == [2] and rng == [{"start": None, "end": None}] for link, rng in axes), axes
 
 
 class _FakeClosedLoop:
