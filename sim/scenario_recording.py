@@ -682,6 +682,9 @@ def _waiting(inp) -> bool:
         return False
 
 
+_WARMED: list[bool] = []  # whether the warm-up ran (a diagnostic)
+
+
 def _warm_up() -> None:
     """Write a throw-away three-row recording, so that the first flight's is not the one that
     pays Rerun's first-use costs (its lazy imports, the first blueprint, sink and chunk: 35 ms
@@ -699,16 +702,19 @@ def _warm_up() -> None:
     X[:, 3] = 1.0
     t = np.array([0.0, 0.02, 0.04])
     rows = FlightRows(t=t, X=X, Y=np.zeros((3, lay.ny)), U=np.zeros((3, 1)), layout=lay)
-    tmp = Path(tempfile.mkdtemp(prefix="flightsim-warm-"))
+    tmp = None
     try:
+        tmp = Path(tempfile.mkdtemp(prefix="flightsim-warm-"))
         with Recorder(tmp / "warm.rrd", name="warm-up") as rec:
             rec.begin(lay, channels={"phi": "rad"}, summary="warm-up", path_ned=X[:, :3])
             rec.log_flight_log(rows)
             rec.log_channel("phi", t, command=t, nonlinear=t, linear=t)
+        _WARMED.append(True)
     except Exception:  # noqa: BLE001 (only a head start: the real flights report their own errors)
         pass
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _serve(inp, out) -> None:

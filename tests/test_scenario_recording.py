@@ -161,6 +161,16 @@ def test_an_error_in_the_process_comes_back_and_it_goes_on():
         assert p.alive
 
 
+def test_the_warm_up_leaves_nothing_behind(tmp_path, monkeypatch):
+    """The process writes a throw-away recording first (Rerun's first-use costs, paid while the
+    parent designs), in a temporary folder of its own that it removes."""
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    with RecordingProcess() as p:
+        time.sleep(3.0)  # Rerun imported and warmed up before anything is sent
+        assert p.call(eval, "__import__('flightsim.scenario_recording').scenario_recording._WARMED")
+    assert list(tmp_path.iterdir()) == []
+
+
 def _here(x):
     return x
 
