@@ -141,7 +141,7 @@ def _cmd_simulate(args) -> int:
     path, spawn, connect = recording_target(args, os.path.splitext(os.path.basename(args.aircraft))[0])
     process = None
     if path is not None and not spawn and connect is None:  # Rerun's import there overlaps the flight
-        from .scenario_recording import start_process, take_prestarted
+        from .recording_process import start_process, take_prestarted
 
         process = take_prestarted() or start_process()
     try:
@@ -291,14 +291,14 @@ def _records_to_a_file_only(command: str | None, argv: Sequence[str]) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    from .model import AircraftFileError
-
     argv = sys.argv[1:] if argv is None else list(argv)
     command = next((w for w in argv if not w.startswith("-")), None)
     if _records_to_a_file_only(command, argv):  # Rerun's import there overlaps all of ours
-        from .scenario_recording import prestart
+        from .recording_process import prestart
 
         prestart()
+    from .model import AircraftFileError  # after: it imports numba (a quarter of a second)
+
     ap = build_parser(command)
     args = ap.parse_args(argv)
     try:

@@ -527,7 +527,7 @@ class Scenario:
         args = ap.parse_args(argv)
         if not (getattr(args, "no_rrd", True) or getattr(args, "spawn", False)
                 or getattr(args, "connect", None) is not None):
-            from .scenario_recording import prestart
+            from .recording_process import prestart
 
             prestart()  # Rerun's import, in the recording process, overlaps the design
         try:

@@ -141,12 +141,12 @@ def test_the_recording_process_writes_without_the_dynamics(f86_quick):
 
 def test_in_process_on_request(monkeypatch, tmp_path):
     monkeypatch.setenv("FLIGHTSIM_RECORD_IN_PROCESS", "1")
-    import flightsim.scenario_recording as sr
+    import flightsim.recording_process as rp
 
     def refuse(*a, **k):
         raise AssertionError("no recording process was asked for")
 
-    monkeypatch.setattr(sr, "RecordingProcess", refuse)
+    monkeypatch.setattr(rp, "RecordingProcess", refuse)
     r = get("f86-glidepath-airspeed").execute(RunOptions(quick=True, rrd=tmp_path / "x.rrd"))
     assert r.error is None and r.recording == [str(tmp_path / "x.rrd")]
 
@@ -169,6 +169,22 @@ def test_the_warm_up_leaves_nothing_behind(tmp_path, monkeypatch):
         time.sleep(3.0)  # Rerun imported and warmed up before anything is sent
         assert p.call(eval, "__import__('flightsim.scenario_recording').scenario_recording._WARMED")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_command_starts_the_process_before_numpy():
+    """``flightsim fly NAME`` starts the recording process first thing: the module that starts
+    it imports only the standard library (NumPy alone is 50 ms, the aircraft model with numba
+    a quarter of a second), so Rerun's import over there starts at once."""
+    code = ("import sys\n"
+            "import flightsim.cli\n"
+            "from flightsim.recording_process import prestart, take_prestarted\n"
+            "prestart()\n"
+            "assert 'numpy' not in sys.modules, sorted(m for m in sys.modules if 'numpy' in m)[:3]\n"
+            "p = take_prestarted()\n"
+            "assert p.call(int, '5') == 5\n"
+            "p.close()\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
 
 
 def _here(x):
