@@ -539,13 +539,7 @@ def _linear_loop(P, G, Cm, Dm, LA, LB, LC, LD, R, NZ, eidx, spf, n, Xl, Ul, xp, 
     f = 0
     while k < n:
         for i in range(nm):
-            s1 = 0.0
-            for j in range(nxp):
-                s1 += Cm[i, j] * xp[j]
-            s2 = 0.0
-            for j in range(nup):
-                s2 += Dm[i, j] * u[j]
-            m[i] = s1 + s2 + NZ[f, i]
+            m[i] = _affine_row(Cm, Dm, i, xp, u, nxp, nup) + NZ[f, i]
         _law_step(LA, LB, LC, LD, R[f], m, w, e, xc, xcn)
         for j in range(nup):
             u[j] = 0.0
@@ -553,14 +547,9 @@ def _linear_loop(P, G, Cm, Dm, LA, LB, LC, LD, R, NZ, eidx, spf, n, Xl, Ul, xp, 
             u[eidx[i]] = e[i]
         steps = min(spf, n - k)
         for q in range(steps + 1):
+            Pq, Gq = P[q], G[q]
             for i in range(nxp):
-                s1 = 0.0
-                for j in range(nxp):
-                    s1 += P[q, i, j] * xp[j]
-                s2 = 0.0
-                for j in range(nup):
-                    s2 += G[q, i, j] * u[j]
-                xpn[i] = s1 + s2
+                xpn[i] = _affine_row(Pq, Gq, i, xp, u, nxp, nup)
             if q < steps:
                 for i in range(nxp):
                     Xl[k + q, i] = xpn[i]
