@@ -130,20 +130,25 @@ def run_properties(name: str, options: RunOptions) -> dict[str, Any]:
             **scenario_replay_properties(name, options.quick, extra)}
 
 
+def _log_job(rec, job: RecordingJob) -> None:
+    """Everything of one job, into a begun-to-be recorder (a Recorder or a BackgroundRecorder)."""
+    log = job.log
+    ned = log.layout.ned(log.X)
+    rec.begin(log.layout, channels=job.channels, properties=job.properties, summary=job.summary,
+              path_ned=ned - ned[0])
+    rec.log_flight_log(log)
+    for ch, (cmd, y, lin) in job.series.items():
+        rec.log_channel(ch, log.t, command=cmd, nonlinear=y, linear=lin)
+    rec.status = log.status
+
+
 def _start(job: RecordingJob, path: Path | None, spawn: bool, connect: str | None):
     """Start writing one job on a recorder thread of its own; returns the recorder (to close)."""
     from .streaming import BackgroundRecorder
 
-    log = job.log
-    ned = log.layout.ned(log.X)
     rec = BackgroundRecorder(path, spawn=spawn, connect=connect, name=job.name)
     try:
-        rec.begin(log.layout, channels=job.channels, properties=job.properties, summary=job.summary,
-                  path_ned=ned - ned[0])
-        rec.log_flight_log(log)
-        for ch, (cmd, y, lin) in job.series.items():
-            rec.log_channel(ch, log.t, command=cmd, nonlinear=y, linear=lin)
-        rec.status = log.status
+        _log_job(rec, job)
     except BaseException as exc:
         rec.close(f"stopped by {type(exc).__name__}: {exc}")
         raise
@@ -154,16 +159,9 @@ def _write(job: RecordingJob, path: Path) -> str:
     """Write one job to a file, whole, on this thread; returns its recording id."""
     from .recording import Recorder
 
-    log = job.log
-    ned = log.layout.ned(log.X)
     rec = Recorder(path, name=job.name)
     with rec:  # closed, and so readable, whatever happens
-        rec.begin(log.layout, channels=job.channels, properties=job.properties, summary=job.summary,
-                  path_ned=ned - ned[0])
-        rec.log_flight_log(log)
-        for ch, (cmd, y, lin) in job.series.items():
-            rec.log_channel(ch, log.t, command=cmd, nonlinear=y, linear=lin)
-        rec.status = log.status
+        _log_job(rec, job)
     return rec.recording_id
 
 
@@ -536,8 +534,7 @@ def _warm_up() -> None:
     """Write a throw-away three-row recording, so that the first flight's is not the one that
     pays Rerun's first-use costs (its lazy imports, the first blueprint, sink and chunk: 35 ms
     of 55 for a short flight's recording); done while the parent still designs."""
-    from .recording import Recorder
-    from .recording_layout import ControlLayout, FlightLayout, FlightRows
+    from .recording_layout import ControlLayout, FlightLayout
     from .recording_view import STATE_GROUPS
 
     outputs = tuple(dict.fromkeys([n for _, names, *_ in STATE_GROUPS for n in names] + ["elevator"]))
@@ -549,13 +546,11 @@ def _warm_up() -> None:
     X[:, 3] = 1.0
     t = np.array([0.0, 0.02, 0.04])
     rows = FlightRows(t=t, X=X, Y=np.zeros((3, lay.ny)), U=np.zeros((3, 1)), layout=lay)
+    job = RecordingJob(rows, {"phi": "rad"}, {"phi": (t, t, t)}, {}, "warm-up", "warm-up")
     tmp = None
     try:
         tmp = Path(tempfile.mkdtemp(prefix="flightsim-warm-"))
-        with Recorder(tmp / "warm.rrd", name="warm-up") as rec:
-            rec.begin(lay, channels={"phi": "rad"}, summary="warm-up", path_ned=X[:, :3])
-            rec.log_flight_log(rows)
-            rec.log_channel("phi", t, command=t, nonlinear=t, linear=t)
+        _write(job, tmp / "warm.rrd")  # the very path a flight takes
         _WARMED.append(True)
     except Exception:  # noqa: BLE001 (only a head start: the real flights report their own errors)
         pass
