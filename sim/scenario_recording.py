@@ -313,7 +313,7 @@ class FlightWriter:
             with self._end_lock:
                 if self._end is not None:
                     summary, props = self._end
-                    job = dataclasses.replace(job, summary=summary if summary is not None else job.summary,
+                    job = dataclasses.replace(job, summary=job.summary if summary is None else summary,
                                               properties={**job.properties, **(props or {})})
                     self._with_end.add(key)
             try:
@@ -343,8 +343,9 @@ class FlightWriter:
         from .recording import append_to_recording
 
         try:
-            with self._end_lock:
-                self._end = (summary, properties)
+            if summary is not None or properties:
+                with self._end_lock:
+                    self._end = (summary, properties)
             if self._writer is not None:
                 self._jobs.put(None)
                 self._writer.join()
