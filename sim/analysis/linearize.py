@@ -34,6 +34,18 @@ position  ``north``, ``east``,  ft
           ``altitude``
 ========  ====================  =================================================
 
+On a planet (:mod:`flightsim.core.earth`; the trim's definition is in
+:mod:`flightsim.analysis.trim`) the same names mean: Euler angles relative to local NED
+(``psi`` the true heading), ``p, q, r`` the state's body rates, relative to inertial space
+(what a gyro measures; at the trim they hold the rotation of local NED), ``altitude`` the
+geodetic altitude, and ``north``, ``east`` the arc lengths from the trim's position along the
+meridian and the parallel at the trim's radii of curvature, ``(R_M + h)(lat - lat0)`` and
+``(R_N + h) cos(lat0) (lon - lon0)``. The Euler-angle, flight-path and wind rates use the body
+rates relative to local NED (the state's rates minus the Earth rate and the transport rate at
+the perturbed state), so the model holds the Earth's rotation, the transport rate and the
+gravity gradient exactly; as the radius grows and the rotation stops it tends to the
+flat-Earth model.
+
 The velocity is either air data (``V, alpha, beta``) or body components
 (``u, v, w``), not a mix. A subset means the other coordinates are held at
 their trim values: the model is the truncation of the full one (rows and
@@ -56,8 +68,9 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 from flightsim.analysis.modes import identify_modes
-from flightsim.analysis.trim import H_STEP, TrimPoint, evaluate_columns, internal_states, require_flat_earth
+from flightsim.analysis.trim import H_STEP, TrimPoint, evaluate_columns, internal_states
 from flightsim.core import dynamics as dyn
+from flightsim.core.earth import navigation_rate_ned, radii_of_curvature
 from flightsim.core.params import Params
 from flightsim.core.state import dcm_from_quaternion, quaternion_from_euler
 
@@ -181,6 +194,12 @@ class _Map:
         self.base = b
         self.wind = np.asarray(self.params.env.wind_ned_ft_s, dtype=float)
         self._dgamma = None
+        self.planet = self.params.env.planet_model
+        if self.planet is not None:  # north, east: arc lengths from the trim's position
+            lat0, h0 = f["latitude"], f["altitude"]
+            rn0, rm0 = radii_of_curvature(lat0, self.planet)
+            self.lat0, self.lon0 = lat0, f["longitude"]
+            self.k_north, self.k_east = rm0 + h0, (rn0 + h0) * math.cos(lat0)
 
     # -- forward
     def internal(self, Z: np.ndarray, U: np.ndarray) -> np.ndarray:
@@ -214,6 +233,9 @@ class _Map:
         else:
             coords["p"], coords["r"] = c["p"], c["r"]
         coords["q"] = c["q"]
+        if self.planet is not None:
+            coords["latitude"] = self.lat0 + c["north"] / self.k_north
+            coords["longitude"] = self.lon0 + c["east"] / self.k_east
         return internal_states(self.params, coords, self.trim.x, U, aux)
 
     def _earth_velocity_body(self, vel, phi, theta, psi):
@@ -276,17 +298,29 @@ class _Map:
         for k, s in zip(("u", "v", "w"), (0, 1, 2), strict=True):
             val[k] = X[:, dyn.X_VEL + s]
             rate[k] = XD[:, dyn.X_VEL + s]
+        # the attitude's frame: NED on the flat Earth; on a planet local NED, which turns at the
+        # navigation rate (Earth rate + transport rate): pn, qn, rn are the body rates relative
+        # to it, the ones that move the Euler angles and the body-axis view of NED vectors
+        if self.planet is None:
+            cbn = dcm_from_quaternion(X[:, dyn.X_QUAT:dyn.X_QUAT + 4].T)
+            vn = XD[:, dyn.X_POS:dyn.X_POS + 3].T
+            pn, qn, rn = p, q, r
+        else:
+            cbn = dcm_from_quaternion(quaternion_from_euler(Y[:, dyn.Y_PHI], Y[:, dyn.Y_THETA],
+                                                            Y[:, dyn.Y_PSI]))
+            vn = np.array([Y[:, dyn.Y_VN], Y[:, dyn.Y_VE], Y[:, dyn.Y_VD]])
+            w_b = np.einsum("ijk,jk->ik", cbn, navigation_rate_ned(vn, Y[:, dyn.Y_LAT],
+                                                                    Y[:, dyn.Y_H], self.planet))
+            pn, qn, rn = p - w_b[0], q - w_b[1], r - w_b[2]
         # air-relative velocity and its rate (steady wind: d/dt wind_b = -omega x wind_b)
-        qv = X[:, dyn.X_QUAT:dyn.X_QUAT + 4].T
-        cbn = dcm_from_quaternion(qv)
         if np.any(self.wind):
             wb = np.einsum("ijk,j->ik", cbn, self.wind)
         else:
             wb = np.zeros((3, X.shape[0]))
         ua, va, wa = u - wb[0], v - wb[1], w - wb[2]
-        uad = ud + (q * wb[2] - r * wb[1])
-        vad = vd + (r * wb[0] - p * wb[2])
-        wad = wd + (p * wb[1] - q * wb[0])
+        uad = ud + (qn * wb[2] - rn * wb[1])
+        vad = vd + (rn * wb[0] - pn * wb[2])
+        wad = wd + (pn * wb[1] - qn * wb[0])
         V = Y[:, dyn.Y_V]
         val["V"] = V
         rate["V"] = (ua * uad + va * vad + wa * wad) / V
@@ -295,21 +329,30 @@ class _Map:
         val["beta"], rate["beta"] = Y[:, dyn.Y_BETA], Y[:, dyn.Y_BDOT]
         phi, theta = Y[:, dyn.Y_PHI], Y[:, dyn.Y_THETA]
         sf, cf, tt, ct_ = np.sin(phi), np.cos(phi), np.tan(theta), np.cos(theta)
-        val["phi"], rate["phi"] = phi, p + (q * sf + r * cf) * tt
-        val["theta"], rate["theta"] = theta, q * cf - r * sf
-        val["psi"], rate["psi"] = Y[:, dyn.Y_PSI], (q * sf + r * cf) / ct_
+        val["phi"], rate["phi"] = phi, pn + (qn * sf + rn * cf) * tt
+        val["theta"], rate["theta"] = theta, qn * cf - rn * sf
+        val["psi"], rate["psi"] = Y[:, dyn.Y_PSI], (qn * sf + rn * cf) / ct_
         # flight-path angle from the NED velocity and its rate C_nb (vdot_b + omega x v_b)
-        vn = XD[:, dyn.X_POS:dyn.X_POS + 3].T
-        ab = np.array([ud + q * w - r * v, vd + r * u - p * w, wd + p * v - q * u])
+        ab = np.array([ud + qn * w - rn * v, vd + rn * u - pn * w, wd + pn * v - qn * u])
         an = np.einsum("jik,jk->ik", cbn, ab)
         vh2 = vn[0] ** 2 + vn[1] ** 2
         vh = np.sqrt(vh2)
         vhd = (vn[0] * an[0] + vn[1] * an[1]) / vh
         val["gamma"] = Y[:, dyn.Y_GAMMA]
         rate["gamma"] = (-an[2] * vh + vn[2] * vhd) / (vh2 + vn[2] ** 2)
-        val["north"], rate["north"] = X[:, dyn.X_POS], XD[:, dyn.X_POS]
-        val["east"], rate["east"] = X[:, dyn.X_POS + 1], XD[:, dyn.X_POS + 1]
-        val["altitude"], rate["altitude"] = -X[:, dyn.X_POS + 2], -XD[:, dyn.X_POS + 2]
+        if self.planet is None:
+            val["north"], rate["north"] = X[:, dyn.X_POS], XD[:, dyn.X_POS]
+            val["east"], rate["east"] = X[:, dyn.X_POS + 1], XD[:, dyn.X_POS + 1]
+            val["altitude"], rate["altitude"] = -X[:, dyn.X_POS + 2], -XD[:, dyn.X_POS + 2]
+        else:  # arc lengths at the trim's radii; lat_dot = v_n / (R_M + h), ...
+            lat, h = Y[:, dyn.Y_LAT], Y[:, dyn.Y_H]
+            r_n, r_m = radii_of_curvature(lat, self.planet)
+            val["north"] = self.k_north * (lat - self.lat0)
+            rate["north"] = self.k_north * vn[0] / (r_m + h)
+            dlon = Y[:, dyn.Y_LON] - self.lon0
+            val["east"] = self.k_east * (dlon - 2 * np.pi * np.round(np.real(dlon) / (2 * np.pi)))
+            rate["east"] = self.k_east * vn[1] / ((r_n + h) * np.cos(lat))
+            val["altitude"], rate["altitude"] = h, -vn[2]
         val["q"], rate["q"] = q, qd
         if self.axes == "stability":
             ca, sa, ad = np.cos(alpha), np.sin(alpha), Y[:, dyn.Y_ADOT]
@@ -454,7 +497,6 @@ def linearize(
         Unknown or invalid state, input or output names.
     """
     params = trim_point.params
-    require_flat_earth(params, "linearization")
     names, axes = resolve_states(params, states, axes, with_actuators)
     in_names = list(params.input_names) if inputs is None else list(inputs)
     for n in in_names:

@@ -24,6 +24,33 @@ In a steady turn the body rates are the turn rate about the vertical,
 instantaneous symmetric manoeuvre: its accelerations are zero at the instant,
 its attitude is not steady.
 
+On a planet (round or WGS-84, rotating or not: :mod:`flightsim.core.earth`) the trim is
+steady relative to the local North-East-Down frame that moves with the aircraft, the
+definition of Stevens & Lewis (Aircraft Control and Simulation, 3rd ed., sec. 3.6, with
+the navigation equations of sec. 1.6) and Etkin (Dynamics of Atmospheric Flight, sec. 5.3,
+"steady flight" over the round rotating Earth):
+
+* the Earth-relative velocity is constant in body axes (V, alpha, beta fixed) and the
+  attitude relative to local NED is constant, apart from the turn: the body turns relative to
+  NED about the local vertical at the heading rate ``psi_dot`` (0 for straight flight, which
+  then keeps its true heading: a rhumb line; a great circle has ``psi_dot = v_e tan(lat) /
+  (R_N + h)``);
+* so the body rates of the state (relative to inertial space) are the turn's rates above plus
+  the rotation of local NED, ``omega_b = omega_turn + C_bn (omega_ie + omega_en)``: the Earth
+  rate ``omega_ie = Omega (cos lat, 0, -sin lat)`` and the transport rate ``omega_en = (v_e /
+  (R_N + h), -v_n / (R_M + h), -v_e tan(lat) / (R_N + h))``;
+* at the instant of the trim (a latitude, longitude and true heading) the same six body
+  accelerations vanish: ``du, dv, dw`` of the Earth-relative body velocity, which carry the
+  planet's gravitation (J2 on WGS-84), the centrifugal term of the Earth's rotation, the
+  Coriolis term and the transport rate's centripetal term (the "centrifugal relief" ``V^2 /
+  (R + h)``); and ``dp, dq, dr`` of the inertial rates (Euler's equation, with the gyroscopic
+  coupling of those small rates).
+
+The position then moves over the planet, and with it the gravity and the NED frame's rate:
+the trim is steady to first order, exactly so only where the path is a parallel or a meridian
+of constant gravity (a circle along the equator on a sphere or on WGS-84). On the flat Earth
+latitude and longitude have no meaning and are refused.
+
 The solver is a damped Gauss-Newton iteration whose Jacobian is exact: every
 unknown gets its own complex-step column (step ``1e-30 j``), each evaluated by the
 one compiled dynamics function (:func:`evaluate_columns`). Controls are kept
@@ -41,9 +68,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from flightsim.core import dynamics as dyn
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3, atmosphere
+from flightsim.core.earth import ecef_position, navigation_rate_ned
 from flightsim.core.model import Aircraft
 from flightsim.core.params import Params, build, evaluate
-from flightsim.core.state import body_velocity, dcm_from_quaternion, make_state, quaternion_from_euler
+from flightsim.core.state import (
+    body_velocity,
+    dcm_from_quaternion,
+    make_state,
+    quaternion_ecef_to_ned,
+    quaternion_from_euler,
+    quaternion_multiply,
+)
 from flightsim.core.units import DEG, KT_TO_FT_S
 
 #: complex step: derivatives are ``imag(f(x + i h)) / h``, exact to round-off
@@ -102,6 +137,11 @@ class FlightCondition:
         Sideslip, deg (0: coordinated).
     load_factor : float or None
         Normal load factor ``nz`` of a symmetric pull-up (1 is unaccelerated).
+    latitude_deg, longitude_deg : float or None
+        Geodetic position of a trim on a planet, deg (default 0, 0); refused on the flat Earth.
+        The latitude must be inside (-90, 90): local north has no direction at the poles.
+    heading_deg : float
+        True heading (psi, from north), deg. On the flat Earth it only turns the state.
     """
 
     speed_ft_s: float | None = None
@@ -113,6 +153,9 @@ class FlightCondition:
     turn_rate_deg_s: float | None = None
     beta_deg: float = 0.0
     load_factor: float | None = None
+    latitude_deg: float | None = None
+    longitude_deg: float | None = None
+    heading_deg: float = 0.0
 
     def __post_init__(self):
         speeds = [k for k in ("speed_ft_s", "mach", "eas_kt") if getattr(self, k) is not None]
@@ -120,7 +163,8 @@ class FlightCondition:
             raise ValueError(f"flight condition: give exactly one of speed_ft_s, mach, eas_kt; got "
                              f"{speeds or 'none'}")
         for k in ("speed_ft_s", "mach", "eas_kt", "altitude_ft", "gamma_deg", "bank_deg",
-                  "turn_rate_deg_s", "beta_deg", "load_factor"):
+                  "turn_rate_deg_s", "beta_deg", "load_factor", "latitude_deg", "longitude_deg",
+                  "heading_deg"):
             v = getattr(self, k)
             if v is not None and not math.isfinite(v):
                 raise ValueError(f"flight condition: {k} must be finite, got {v}")
@@ -136,6 +180,12 @@ class FlightCondition:
             raise ValueError(f"flight condition: gamma_deg must be within (-90, 90), got {self.gamma_deg}")
         if not abs(self.beta_deg) < 90.0:
             raise ValueError(f"flight condition: beta_deg must be within (-90, 90), got {self.beta_deg}")
+        if self.latitude_deg is not None and not abs(self.latitude_deg) < 90.0:
+            raise ValueError(f"flight condition: latitude_deg must be within (-90, 90) (local north "
+                             f"has no direction at the poles), got {self.latitude_deg}")
+        if self.longitude_deg is not None and not abs(self.longitude_deg) <= 360.0:
+            raise ValueError(f"flight condition: longitude_deg must be within [-360, 360], got "
+                             f"{self.longitude_deg}")
         if self.load_factor is not None and self.turning:
             raise ValueError("flight condition: load_factor is for a symmetric pull-up; in a turn "
                              "the load factor follows from the bank")
@@ -176,7 +226,10 @@ class TrimPoint:
         Derivatives and outputs of the dynamics function at (x, u).
     flight : dict of str to float
         The flight-mechanics coordinates (:data:`FLIGHT_COORDINATES`, rad, ft, ft/s),
-        plus ``gamma`` and ``turn_rate`` (rad/s).
+        plus ``gamma`` and ``turn_rate`` (rad/s). On a planet also ``latitude`` and
+        ``longitude`` (rad; ``north`` and ``east`` are 0), ``psi`` is the true heading and
+        ``p, q, r`` are the state's rates, relative to inertial space (they include the
+        rotation of local NED, see the module docstring).
     residual : dict of str to float
         The trim equations at the solution: the six body accelerations (ft/s^2,
         rad/s^2) and the constraints (``gamma`` rad, ``nz``).
@@ -230,7 +283,7 @@ class TrimPoint:
 
     def to_dict(self) -> dict:
         """Plain data: condition, flight coordinates, controls, state, residual, free, fixed."""
-        ang = {"alpha", "beta", "phi", "theta", "psi", "gamma"}
+        ang = {"alpha", "beta", "phi", "theta", "psi", "gamma", "latitude", "longitude"}
         flight = {}
         for k, v in self.flight.items():
             flight[k] = v
@@ -241,6 +294,7 @@ class TrimPoint:
         outs = {k: float(self.y[self.params._yidx[k]]) for k in keys if k in self.params._yidx}
         return {
             "aircraft": self.params.aircraft.name,
+            "planet": self.params.env.planet_name,
             "condition": self.condition.to_dict(),
             "flight": flight,
             "controls": self.controls,
@@ -289,7 +343,9 @@ def internal_states(params: Params, c: dict, base: np.ndarray, U: np.ndarray,
     c : dict of str to ndarray
         Equal-length arrays: the velocity as ``V, alpha, beta`` (air-relative) or
         ``u, v, w`` (body, Earth-relative), body rates ``p, q, r``, Euler angles
-        ``phi, theta, psi`` and ``north, east, altitude``.
+        ``phi, theta, psi`` and ``north, east, altitude`` (on a planet ``latitude,
+        longitude, altitude``, geodetic, with the Euler angles relative to local NED and
+        the rates those of the state: relative to inertial space).
     base : ndarray
         A full state whose auxiliary (actuator, engine, sensor) entries fill any
         not set otherwise.
@@ -319,11 +375,17 @@ def internal_states(params: Params, c: dict, base: np.ndarray, U: np.ndarray,
             vel = vel + np.einsum("ijk,j->ik", cbn, wind)
     else:
         vel = np.array([c["u"], c["v"], c["w"]])
-    X[:, dyn.X_POS] = c["north"]
-    X[:, dyn.X_POS + 1] = c["east"]
-    X[:, dyn.X_POS + 2] = -c["altitude"]
+    planet = params.env.planet_model
+    if planet is None:
+        X[:, dyn.X_POS] = c["north"]
+        X[:, dyn.X_POS + 1] = c["east"]
+        X[:, dyn.X_POS + 2] = -c["altitude"]
+        X[:, dyn.X_QUAT:dyn.X_QUAT + 4] = qv.T
+    else:
+        lat, lon = c["latitude"], c["longitude"]
+        X[:, dyn.X_POS:dyn.X_POS + 3] = ecef_position(lat, lon, c["altitude"], planet).T
+        X[:, dyn.X_QUAT:dyn.X_QUAT + 4] = quaternion_multiply(quaternion_ecef_to_ned(lat, lon), qv).T
     X[:, dyn.X_VEL:dyn.X_VEL + 3] = vel.T
-    X[:, dyn.X_QUAT:dyn.X_QUAT + 4] = qv.T
     X[:, dyn.X_RATE] = c["p"]
     X[:, dyn.X_RATE + 1] = c["q"]
     X[:, dyn.X_RATE + 2] = c["r"]
@@ -352,6 +414,27 @@ def turn_rates(omega, phi, theta):
             omega * np.cos(phi) * np.cos(theta))
 
 
+def ned_frame_rates(params: Params, c: dict):
+    """Body rates (p, q, r) of the rotation of local NED relative to inertial space on a planet.
+
+    ``C_bn (omega_ie + omega_en)`` at the coordinates ``c`` (arrays: ``V, alpha, beta, phi,
+    theta, psi, latitude, altitude``), with the Earth-relative NED velocity that the airspeed,
+    the attitude and the wind make (complex-safe). Zero on the flat Earth.
+    """
+    planet = params.env.planet_model
+    if planet is None:
+        z = 0.0 * c["theta"]
+        return z, z, z
+    cbn = dcm_from_quaternion(quaternion_from_euler(c["phi"], c["theta"], c["psi"]))
+    vb = body_velocity(c["V"], c["alpha"], c["beta"])
+    v_n = np.einsum("jik,jk->ik", cbn, vb)
+    wind = np.asarray(params.env.wind_ned_ft_s, dtype=float)
+    v_n = v_n + wind[:, None]
+    w_n = navigation_rate_ned(v_n, c["latitude"], c["altitude"], planet)
+    w_b = np.einsum("ijk,jk->ik", cbn, w_n)
+    return w_b[0], w_b[1], w_b[2]
+
+
 # ----------------------------------------------------------------------------- the solver
 @dataclass
 class _Problem:
@@ -368,6 +451,9 @@ class _Problem:
     hi: np.ndarray
     u_fixed: np.ndarray
     base: np.ndarray
+    psi: float = 0.0
+    latitude: float = 0.0
+    longitude: float = 0.0
 
     def columns(self, Z: np.ndarray):
         """Coordinates, inputs of each row of unknowns Z (complex)."""
@@ -383,8 +469,12 @@ class _Problem:
             omega = get.get("turn_rate", zero + self.fixed.get("turn_rate", 0.0))
             p, q, r = turn_rates(omega, phi, theta)
         c = {"V": zero + self.V, "alpha": alpha, "beta": zero + self.beta, "p": p, "q": q, "r": r,
-             "phi": phi, "theta": theta, "psi": zero, "north": zero, "east": zero,
+             "phi": phi, "theta": theta, "psi": zero + self.psi, "north": zero, "east": zero,
              "altitude": zero + self.h}
+        if self.params.env.planet_model is not None:  # steady relative to local NED: add its rate
+            c["latitude"], c["longitude"] = zero + self.latitude, zero + self.longitude
+            wp, wq, wr = ned_frame_rates(self.params, c)
+            c["p"], c["q"], c["r"] = p + wp, q + wq, r + wr
         U = np.empty((n, self.params.nu), dtype=Z.dtype)
         U[:] = self.u_fixed
         nk = len(self.unknowns) - len(self.control_free)
@@ -488,15 +578,12 @@ def trim(
     return _finish(problem, condition, z, it, check_envelope)
 
 
-def require_flat_earth(params: Params, what: str) -> None:
-    """Refuse a planet model: the coordinate maps here are those of the flat Earth (NED)."""
-    if params.env.planet != "flat":
-        raise ValueError(f"{what} is implemented for the flat, non-rotating Earth (planet 'flat'); "
-                         f"this model flies on planet {params.env.planet!r}")
-
-
 def _setup(params: Params, cond: FlightCondition, fixed_controls: dict) -> _Problem:
-    require_flat_earth(params, "trim")
+    on_planet = params.env.planet_model is not None
+    if not on_planet and (cond.latitude_deg is not None or cond.longitude_deg is not None):
+        raise ValueError(f"flight condition: latitude_deg and longitude_deg are for a planet; this "
+                         f"model flies on the flat Earth (planet 'flat'), got latitude_deg = "
+                         f"{cond.latitude_deg}, longitude_deg = {cond.longitude_deg}")
     V = cond.true_airspeed()
     h = float(cond.altitude_ft)
     fixed: dict = {"V": V, "altitude": h, "gamma": cond.gamma_deg * DEG, "beta": cond.beta_deg * DEG}
@@ -526,8 +613,14 @@ def _setup(params: Params, cond: FlightCondition, fixed_controls: dict) -> _Prob
     lo = np.array([act[i, dyn.A_MIN] for i in free])
     hi = np.array([act[i, dyn.A_MAX] for i in free])
     base = make_state(params, V, h, controls=u_fixed)
+    psi = float(cond.heading_deg) * DEG
+    lat = float(cond.latitude_deg or 0.0) * DEG
+    lon = float(cond.longitude_deg or 0.0) * DEG
+    fixed["psi"] = psi
+    if on_planet:
+        fixed["latitude"], fixed["longitude"] = lat, lon
     return _Problem(params, V, h, fixed["gamma"], fixed["beta"], unknowns, fixed,
-                    fixed.get("load_factor"), free, lo, hi, u_fixed, base)
+                    fixed.get("load_factor"), free, lo, hi, u_fixed, base, psi, lat, lon)
 
 
 def _initial_guess(problem: _Problem, cond: FlightCondition, initial) -> np.ndarray:
@@ -639,7 +732,8 @@ def _finish(problem: _Problem, cond: FlightCondition, z: np.ndarray, iterations:
     c = {k: float(np.real(v[0])) for k, v in c.items()}
     u = U[0].real.astype(float)
     x = make_state(params, c["V"], c["altitude"], c["alpha"], c["beta"], c["phi"], c["theta"],
-                   c["psi"], c["p"], c["q"], c["r"], c["north"], c["east"], controls=u)
+                   c["psi"], c["p"], c["q"], c["r"], c["north"], c["east"], controls=u,
+                   latitude=c.get("latitude", 0.0), longitude=c.get("longitude", 0.0))
     xdot, y = evaluate(0.0, x, u, params)
     names = problem.residual_names()
     res = problem.residuals(xdot[None, :], y[None, :])[0]

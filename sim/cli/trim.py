@@ -3,6 +3,13 @@
     flightsim trim f86 --speed-fps 275 --altitude-ft 0 --gamma-deg -3 [--json]
     flightsim linearize f86 --speed-fps 275 --gamma-deg -3 --states darcy \\
         --inputs throttle,elevator --outputs v_p,theta_w --thesis-approximations --json
+    flightsim trim x15 --planet wgs84 --latitude-deg 34.9 --longitude-deg -117.9 --heading-deg 90
+
+``--planet`` picks the Earth model (``flat``, the default; ``round``, a sphere at rest;
+``wgs84``, the rotating ellipsoid with J2; or the full names ``round_rotating`` and
+``round_nonrotating``); on a planet the trim is steady relative to local NED at the
+``--latitude-deg``, ``--longitude-deg`` (default 0, 0) and true ``--heading-deg``
+(:mod:`flightsim.analysis.trim`). Latitude and longitude on the flat Earth are refused.
 
 Angles on the command line are in degrees; the JSON output is in internal
 units (rad, ft, ft/s) with ``_deg`` copies of the trim angles. ``linearize --json``
@@ -35,10 +42,53 @@ def _add_condition(p: argparse.ArgumentParser) -> None:
     turn.add_argument("--turn-rate-dps", type=float, help="turn rate of a steady turn, deg/s")
     p.add_argument("--beta-deg", type=float, default=0.0, help="sideslip, deg (default 0)")
     p.add_argument("--load-factor", type=float, help="normal load factor of a symmetric pull-up")
+    add_planet_arguments(p)
     p.add_argument("--fix", action="append", metavar="CONTROL=VALUE",
                    help="hold a control instead of trimming it (deg for surfaces, 0..1 throttles)")
     p.add_argument("--no-envelope", action="store_true", help="accept a trim outside the envelope")
     p.add_argument("--json", action="store_true", help="print JSON")
+
+
+def add_planet_arguments(p: argparse.ArgumentParser) -> None:
+    """``--planet``, ``--latitude-deg``, ``--longitude-deg``, ``--heading-deg`` (trim, linearize, fly)."""
+    g = p.add_argument_group("planet")
+    g.add_argument("--planet", default=None, metavar="PLANET",
+                   help="Earth model: flat (default), round (sphere at rest), wgs84 (rotating "
+                        "ellipsoid, J2), round_rotating, round_nonrotating")
+    g.add_argument("--latitude-deg", type=float, help="geodetic latitude on a planet, deg (default 0)")
+    g.add_argument("--longitude-deg", type=float, help="longitude on a planet, deg (default 0)")
+    g.add_argument("--heading-deg", type=float, help="true heading, deg (default 0: north)")
+
+
+def planet_choice(args) -> tuple[str, dict]:
+    """``(planet name, condition keywords)`` from :func:`add_planet_arguments`'s options.
+
+    Raises ValueError (one line) for an unknown planet, a latitude outside (-90, 90), a
+    non-finite number, or a latitude or longitude given on the flat Earth (they have no effect
+    there).
+    """
+    # lazy: the planet table (numba kernels compile on first use only)
+    from flightsim.core.earth import resolve_planet_name
+
+    name = resolve_planet_name(args.planet if args.planet is not None else "flat")
+    kw = {}
+    for opt in ("latitude_deg", "longitude_deg", "heading_deg"):
+        v = getattr(args, opt, None)
+        if v is None:
+            continue
+        flag = "--" + opt.replace("_", "-")
+        if not math.isfinite(v):
+            raise _BadInput(f"{flag}: expected a finite number, found {v!r}")
+        if opt == "latitude_deg" and not abs(v) < 90.0:
+            raise _BadInput(f"{flag}: expected a latitude within (-90, 90) deg (north has no "
+                            f"direction at the poles), found {v:g}")
+        if opt == "longitude_deg" and not abs(v) <= 360.0:
+            raise _BadInput(f"{flag}: expected a longitude within [-360, 360] deg, found {v:g}")
+        if name == "flat" and opt != "heading_deg":
+            raise _BadInput(f"{flag}: has no effect on the flat Earth (--planet flat, the default); "
+                            f"give --planet round or wgs84")
+        kw[opt] = float(v)
+    return name, kw
 
 
 def register(subparsers) -> None:
@@ -89,10 +139,11 @@ def _condition(args, params):
         ref["altitude"].value if "altitude" in ref else 0.0)
     gamma = args.gamma_deg if args.gamma_deg is not None else (
         math.degrees(ref["gamma"].value) if "gamma" in ref else 0.0)
+    _, where = planet_choice(args)
     return FlightCondition(speed_ft_s=speed, mach=args.mach, eas_kt=args.eas_kt, altitude_ft=alt,
                            gamma_deg=gamma, bank_deg=args.bank_deg,
                            turn_rate_deg_s=args.turn_rate_dps, beta_deg=args.beta_deg,
-                           load_factor=args.load_factor)
+                           load_factor=args.load_factor, **where)
 
 
 def _fixed(args, params) -> dict[str, float]:
@@ -132,10 +183,11 @@ def _trim(args):
     # lazy: numba; building the parser must not compile
     from flightsim.analysis.trim import trim
     from flightsim.core.model import load_aircraft
-    from flightsim.core.params import build
+    from flightsim.core.params import Environment, build
 
     _check_condition_args(args)
-    params = build(load_aircraft(args.aircraft))
+    planet, _ = planet_choice(args)
+    params = build(load_aircraft(args.aircraft), Environment(planet=planet))
     return trim(params, _condition(args, params), fixed_controls=_fixed(args, params),
                 check_envelope=not args.no_envelope)
 
@@ -168,7 +220,14 @@ def _print_trim(tp) -> None:
           f"gamma {math.degrees(f['gamma']):.6g} deg, turn rate {math.degrees(f['turn_rate']):.6g} deg/s")
     print(f"  alpha {math.degrees(f['alpha']):.6g} deg, beta {math.degrees(f['beta']):.6g} deg, "
           f"phi {math.degrees(f['phi']):.6g} deg, theta {math.degrees(f['theta']):.6g} deg")
-    print(f"  p, q, r {f['p']:.6g}, {f['q']:.6g}, {f['r']:.6g} rad/s")
+    if "latitude" in f:
+        print(f"  on planet {tp.params.env.planet_name} at latitude {math.degrees(f['latitude']):.6g} "
+              f"deg, longitude {math.degrees(f['longitude']):.6g} deg, true heading "
+              f"{math.degrees(f['psi']):.6g} deg; local gravitation {tp.output('g_local'):.6g} ft/s^2")
+        print(f"  p, q, r {f['p']:.6g}, {f['q']:.6g}, {f['r']:.6g} rad/s (relative to inertial space: "
+              f"the turn plus the Earth rate and the transport rate)")
+    else:
+        print(f"  p, q, r {f['p']:.6g}, {f['q']:.6g}, {f['r']:.6g} rad/s")
     for s in tp.params.inputs:
         v = tp.controls[s.name]
         shown = f"{math.degrees(v):.6g} deg" if s.unit == "rad" else f"{v:.6g}"

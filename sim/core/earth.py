@@ -49,10 +49,15 @@ __all__ = [
     "ecef_from_geodetic",
     "eci_from_ecef",
     "geodetic_from_ecef",
+    "earth_rate_ned",
+    "ecef_position",
     "get_planet",
     "gravitation_ecef",
     "gravity_ecef",
+    "navigation_rate_ned",
     "ned_velocity_from_ecef",
+    "radii_of_curvature",
+    "resolve_planet_name",
     "transport_rate_ned",
 ]
 
@@ -146,6 +151,26 @@ def get_planet(name: str) -> Planet:
     except KeyError:
         raise PlanetError(f"unknown planet {name!r}; expected one of "
                           f"{', '.join(PLANETS)} (or 'flat')") from None
+
+
+#: the command line's short names of the planets (``--planet round`` is the sphere at rest: the
+#: curvature and the inverse-square law without the Earth's rotation)
+PLANET_ALIASES = {"round": "round_nonrotating"}
+
+
+def resolve_planet_name(name: str) -> str:
+    """``"flat"`` or a key of :data:`PLANETS` from a name or an alias (:data:`PLANET_ALIASES`).
+
+    Raises
+    ------
+    PlanetError
+        For an unknown name (the message lists the known ones).
+    """
+    name = PLANET_ALIASES.get(name, name)
+    if name != "flat" and name not in PLANETS:
+        raise PlanetError(f"unknown planet {name!r}; expected one of flat, "
+                          f"{', '.join(PLANET_ALIASES)}, {', '.join(PLANETS)}")
+    return name
 
 
 # --- compiled scalar kernels (complex-step safe) ----------------------------------------------
@@ -358,3 +383,47 @@ def transport_rate_ned(v_ned: npt.ArrayLike, latitude: npt.ArrayLike, altitude: 
     rm = a * (1.0 - e2) / w ** 1.5
     return np.stack([v[..., 1] / (rn + h), -v[..., 0] / (rm + h),
                      -v[..., 1] * np.tan(lat) / (rn + h)], axis=-1)
+
+
+# --- complex-safe helpers of the trim and the linearization (numpy, no float casts) ----------
+
+def radii_of_curvature(latitude, planet: Planet):
+    """``(R_N, R_M)``: prime-vertical and meridian radii of curvature at a geodetic latitude, ft.
+
+    Complex-safe (the complex step of the trim and the linearization passes through).
+    """
+    a, e2 = planet.equatorial_radius_ft, planet.e2
+    w = 1.0 - e2 * np.sin(latitude) ** 2
+    return a / np.sqrt(w), a * (1.0 - e2) / w ** 1.5
+
+
+def ecef_position(latitude, longitude, altitude, planet: Planet) -> np.ndarray:
+    """ECEF position (ft), shape ``(3, ...)``, from geodetic coordinates; complex-safe."""
+    rn, _ = radii_of_curvature(latitude, planet)
+    clat = np.cos(latitude)
+    return np.array([(rn + altitude) * clat * np.cos(longitude),
+                     (rn + altitude) * clat * np.sin(longitude),
+                     (rn * (1.0 - planet.e2) + altitude) * np.sin(latitude)])
+
+
+def earth_rate_ned(latitude, planet: Planet) -> np.ndarray:
+    """The planet's rotation rate resolved in local NED, ``Omega (cos lat, 0, -sin lat)``, rad/s.
+
+    Complex-safe; shape ``(3, ...)`` for an array of latitudes.
+    """
+    om = planet.rotation_rate_rad_s
+    return np.array([om * np.cos(latitude), 0.0 * latitude, -om * np.sin(latitude)])
+
+
+def navigation_rate_ned(v_ned, latitude, altitude, planet: Planet) -> np.ndarray:
+    """Rotation rate of local NED relative to inertial space, NED axes (rad/s), shape ``(3, ...)``.
+
+    The Earth rate plus the transport rate of :func:`transport_rate_ned` (Stevens & Lewis,
+    3rd ed., eqs 1.6-12 and 1.6-13; Etkin, Dynamics of Atmospheric Flight, sec. 5.3), written
+    complex-safe for the trim and the linearization. ``v_ned`` has shape ``(3, ...)``.
+    """
+    rn, rm = radii_of_curvature(latitude, planet)
+    vn, ve = v_ned[0], v_ned[1]
+    transport = np.array([ve / (rn + altitude), -vn / (rm + altitude),
+                          -ve * np.tan(latitude) / (rn + altitude)])
+    return earth_rate_ned(latitude, planet) + transport
