@@ -215,12 +215,12 @@ def test_fixed_controls_and_bad_requests(f86):
         trim(f86, speed_ft_s=300.0, initial={"flaps": 0.1})
 
 
-def test_planets_are_refused_clearly(f86):
-    from flightsim.core.params import Environment
-
-    round_earth = build(f86.aircraft, Environment(planet="wgs84"))
-    with pytest.raises(ValueError, match="flat, non-rotating Earth .* planet 'wgs84'"):
-        trim(round_earth, speed_ft_s=275.0)
+def test_latitude_is_refused_on_the_flat_earth(f86):
+    # a planet's trims are tested in tests/test_trim_planets.py
+    with pytest.raises(ValueError, match="latitude_deg and longitude_deg are for a planet"):
+        trim(f86, speed_ft_s=275.0, latitude_deg=30.0)
+    with pytest.raises(ValueError, match=r"latitude_deg must be within \(-90, 90\)"):
+        FlightCondition(speed_ft_s=275.0, latitude_deg=90.0)
 
 
 def test_initial_guess_from_a_neighbour(f86, f86_ref):
