@@ -250,7 +250,8 @@ def test_linearization_tends_to_the_flat_earth_model_as_the_radius_grows(f86):
 
 # ------------------------------------------------------------------------------ command line
 def test_cli_trim_and_linearize_on_wgs84(capsys):
-    rc = cli_main(["trim", "f86", "--speed-fps", "500", "--altitude-ft", "10000", "--planet", "wgs84",
+    rc = cli_main(["trim", "f86", "--speed-fps", "500", "--altitude-ft", "10000", "--gamma-deg", "0",
+                   "--planet", "wgs84",
                    "--latitude-deg", "0", "--heading-deg", "90", "--json"])
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
