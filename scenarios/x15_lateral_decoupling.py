@@ -33,6 +33,11 @@ prediction's off-axis response.
 For comparison, the same method without the actuators (the thesis's design:
 Parashar's four roots on the four-state plant) flies through the same
 actuators: its interaction is the measured cost of ignoring them.
+
+The thesis, like the default run, flies on a flat Earth. ``--planet round|wgs84
+[--latitude-deg --longitude-deg --heading-deg]`` flies the same condition on that planet
+(trim, linearization and design redone there), and every run ends with a table of what
+changes against the flat Earth (trim, modes, decoupling; :mod:`flightsim.scenarios._planet`).
 """
 
 from __future__ import annotations
@@ -56,6 +61,7 @@ from flightsim.core.params import Params, build
 from flightsim.core.units import DEG
 from flightsim.scenario.base import RunOptions, Scenario, ScenarioError, ScenarioResult
 from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric
+from flightsim.scenario.planet import Where, WhereError
 from flightsim.scenarios._common import (
     StepCell,
     angle,
@@ -65,6 +71,7 @@ from flightsim.scenarios._common import (
     sweep_png,
     text_table,
 )
+from flightsim.scenarios._planet import DEFAULT_PLACES, planet_comparison
 
 #: Parashar's closed-loop roots (eq 4.3; ERRATA: -0.0346 is the chosen phi root)
 PHI_ROOTS = (-0.0346, -0.693)
@@ -114,11 +121,12 @@ class Law:
 
 
 # ------------------------------------------------------------------------------ set-up
-def reference_trim(params: Params) -> TrimPoint:
-    """Level trim at the file's [reference] speed and altitude."""
+def reference_trim(params: Params, **where) -> TrimPoint:
+    """Level trim at the file's [reference] speed and altitude (``where``: the place on a planet,
+    :meth:`flightsim.scenario.planet.Where.trim_keywords`)."""
     ref = params.aircraft.reference
     return trim(params, speed_ft_s=ref["speed"].value, altitude_ft=ref["altitude"].value,
-                gamma_deg=0.0)
+                gamma_deg=0.0, **where)
 
 
 def short_period(model: LinearModel) -> complex:
@@ -187,6 +195,7 @@ class X15LateralDecoupling(Scenario):
     """Decoupled roll-attitude / sideslip steps of the nonlinear X-15 (Parashar 1981, chapter 4)."""
 
     name = "x15-lateral-decoupling"
+    flies_on_planets = True
     title = "X-15 lateral decoupling: Gilbert's law, designed with the actuators, on the nonlinear X-15"
     aircraft = ("X-15 (aircraft/x15.toml) at Parashar's Table 4.1 condition: 6,000 ft/s, "
                 "qbar 200 psf, alpha 20 deg, level at 123,248 ft; aileron and rudder actuators "
@@ -213,8 +222,12 @@ class X15LateralDecoupling(Scenario):
                                  f"{','.join(f'{a:g}' for a in SWEEP_DEG)}; 'none' for no sweep)")
 
     def check(self, options: RunOptions) -> None:
-        """Refuse a bad ``--sweep``."""
+        """Refuse a bad ``--sweep`` or planet option."""
         _sweep_amplitudes(options)
+        try:
+            Where.from_options(options)
+        except WhereError as exc:
+            raise ScenarioError(str(exc)) from None
 
     # -- running ------------------------------------------------------------------------
     def run(self, options: RunOptions) -> ScenarioResult:
@@ -223,16 +236,19 @@ class X15LateralDecoupling(Scenario):
         sweep = _sweep_amplitudes(options)
         duration = DURATION_QUICK if options.quick else DURATION
         prog = options.progress
-        n_flights = 4 + (0 if not sweep else 4 * len(sweep))
+        where = Where.from_options(options)
+        places = DEFAULT_PLACES if where.flat else (where,)
+        n_flights = 4 + (0 if not sweep else 4 * len(sweep)) + 1 + len(places)
         prog.start(n_flights, "trim, linearize, design")
 
-        params = build(load_aircraft("x15"))
-        tp = reference_trim(params)
+        params = where.build(load_aircraft("x15"))
+        tp = reference_trim(params, **where.trim_keywords())
         k_q, z_open, z_closed = pitch_damper_gain(tp)
         laws = lateral_laws(tp, k_q)
         plant = linearize(tp, states=PLANT_STATES, axes="stability", inputs=EFFECTORS)
         dt = 1.0 / RATE_HZ
 
+        res.data["planet"] = where.to_dict()
         res.data["trim"] = {"altitude_ft": tp.flight["altitude"], "V_ft_s": tp.flight["V"],
                             "alpha_deg": math.degrees(tp.flight["alpha"]),
                             "qbar_psf": tp.output("qbar"), "mach": tp.output("mach")}
@@ -282,6 +298,9 @@ class X15LateralDecoupling(Scenario):
 
         if sweep:
             self._sweep(res, params, tp, laws, plant, flights, sweep, duration, prog)
+        self._planets(res, places, prog)
+        if not where.flat:
+            res.notes.append(f"flown on {where.label()}: trim, linearization and design redone there")
         if options.png_dir is not None:
             self._pngs(res, flights, options.png_dir)
         if options.quick:
@@ -327,6 +346,27 @@ class X15LateralDecoupling(Scenario):
                             campaign_metrics, dict(SIGNALS),
                             Path(__file__).with_name("x15_lateral_decoupling.dispersions.toml"), units,
                             f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s")
+
+    def _planets(self, res: ScenarioResult, places, prog) -> None:
+        """The flat Earth against the round and rotating Earth (an additive, reported section)."""
+        def design(tp):
+            law = lateral_laws(tp, pitch_damper_gain(tp)[0])["augmented"]
+            return law.autopilot, linearize(tp, states=PLANT_STATES, axes="stability",
+                                            inputs=EFFECTORS)
+
+        cols, table, data = planet_comparison(load_aircraft("x15"), reference_trim, design, self.fly,
+                                              CHANNELS, AMPLITUDE, T_STEP, CAMPAIGN_DURATION,
+                                              1.0 / RATE_HZ, SIGNALS, places, prog)
+        res.tables.append(table)
+        res.data["planet_comparison"] = data
+        for c in cols[1:]:
+            key = c.where.label().replace(" ", "_")
+            for ch in CHANNELS:
+                res.add(f"planet.{key}.{ch}_step.interaction",
+                        100 * c.values[f"here.{ch}_step.interaction"], unit="%",
+                        description=f"design redone on {c.where.label()}, {CAMPAIGN_DURATION:g} s "
+                                    f"(flat Earth: "
+                                    f"{100 * cols[0].values[f'here.{ch}_step.interaction']:.3g} %)")
 
     def _flight_metrics(self, res: ScenarioResult, key: str, ch: str, f: Flight, radius: float,
                         quick: bool) -> None:

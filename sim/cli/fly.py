@@ -7,6 +7,11 @@ recording (``--rrd PATH``; by default ``runs/<name>-<UTC time>.rrd``;
 ``--no-rrd`` for none, ``--spawn`` / ``--connect`` to watch it), and exits 0
 when it passed, 1 when it did not. Options a scenario defines itself come
 after its name. Without a name it lists the scenarios.
+``--planet flat|round|wgs84 [--latitude-deg L --longitude-deg M --heading-deg H]``, after the
+name, flies a scenario that supports it (``flies_on_planets``) on that planet: its condition is
+trimmed there and its design redone from the linearization there
+(:mod:`flightsim.scenario.planet`); a scenario that does not, or a latitude, longitude or
+heading on the flat Earth, is refused (exit 2).
 
 ``validate`` runs scenarios headless (no recording, no viewer), prints every
 metrics table and a verdict per scenario, writes JUnit XML (``--junit
@@ -22,6 +27,7 @@ import json
 import sys
 from pathlib import Path
 
+from flightsim.cli.trim import add_planet_arguments
 from flightsim.scenario import base as sc
 from flightsim.validation import output_file, output_folder
 
@@ -56,16 +62,45 @@ def _cmd_fly(args: argparse.Namespace) -> int:
     parser = argparse.ArgumentParser(prog=f"flightsim fly {scenario.name}", description=scenario.title)
     sc.add_run_arguments(parser)
     scenario.add_arguments(parser)
+    add_planet_arguments(parser)
     try:
         own = parser.parse_args(args.args)
     except SystemExit as exc:  # --help, or bad scenario options (argparse printed why)
         return 0 if exc.code == 0 else 2
+    bad = _planet_refusal(scenario, own)
+    if bad:
+        print(f"flightsim fly: error: {bad}", file=sys.stderr)
+        return 2
     # options given before the name (``flightsim fly --quick NAME``) count too
     defaults = sc.add_run_arguments_namespace()
     for k, v in vars(args).items():
         if k in vars(defaults) and v != getattr(defaults, k):
             setattr(own, k, v)
     return sc.run_and_report(scenario, own)
+
+
+def _planet_refusal(scenario, own: argparse.Namespace) -> str | None:
+    """Why the planet options cannot be flown (None when they can, or none were given)."""
+    # lazy: the planet options' checks load the planet table
+    from flightsim.scenario.planet import OPTIONS, Where, WhereError
+
+    given = [k for k in OPTIONS if getattr(own, k, None) is not None]
+    if not given:
+        return None
+    try:
+        where = Where(**{k: getattr(own, k) for k in given})
+    except WhereError as exc:
+        return str(exc)
+    if where.flat and where.heading_deg is not None:
+        return ("--heading-deg: has no effect on the flat Earth (--planet flat, the default); "
+                "give --planet round or wgs84")
+    if not where.flat and not getattr(scenario, "flies_on_planets", False):
+        return (f"--planet {own.planet}: scenario {scenario.name} flies on the flat Earth only "
+                f"(its design is set up there)")
+    if not where.flat and getattr(own, "plant", None) == "jsbsim":
+        return (f"--planet {own.planet} with --plant jsbsim: the JSBSim export flies on a flat "
+                f"planet; fly the planet on the nonlinear plant")
+    return None
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:

@@ -61,34 +61,13 @@ def add_planet_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def planet_choice(args) -> tuple[str, dict]:
-    """``(planet name, condition keywords)`` from :func:`add_planet_arguments`'s options.
+    """``(planet name, condition keywords)`` from :func:`add_planet_arguments`'s options
+    (:func:`flightsim.analysis.condition.planet_location`; ValueError, one line, when bad)."""
+    # lazy: numba; building the parser must not compile
+    from flightsim.analysis.condition import planet_location
 
-    Raises ValueError (one line) for an unknown planet, a latitude outside (-90, 90), a
-    non-finite number, or a latitude or longitude given on the flat Earth (they have no effect
-    there).
-    """
-    # lazy: the planet table (numba kernels compile on first use only)
-    from flightsim.core.earth import resolve_planet_name
-
-    name = resolve_planet_name(args.planet if args.planet is not None else "flat")
-    kw = {}
-    for opt in ("latitude_deg", "longitude_deg", "heading_deg"):
-        v = getattr(args, opt, None)
-        if v is None:
-            continue
-        flag = "--" + opt.replace("_", "-")
-        if not math.isfinite(v):
-            raise _BadInput(f"{flag}: expected a finite number, found {v!r}")
-        if opt == "latitude_deg" and not abs(v) < 90.0:
-            raise _BadInput(f"{flag}: expected a latitude within (-90, 90) deg (north has no "
-                            f"direction at the poles), found {v:g}")
-        if opt == "longitude_deg" and not abs(v) <= 360.0:
-            raise _BadInput(f"{flag}: expected a longitude within [-360, 360] deg, found {v:g}")
-        if name == "flat" and opt != "heading_deg":
-            raise _BadInput(f"{flag}: has no effect on the flat Earth (--planet flat, the default); "
-                            f"give --planet round or wgs84")
-        kw[opt] = float(v)
-    return name, kw
+    return planet_location(getattr(args, "planet", None), getattr(args, "latitude_deg", None),
+                           getattr(args, "longitude_deg", None), getattr(args, "heading_deg", None))
 
 
 def register(subparsers) -> None:
