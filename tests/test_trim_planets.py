@@ -279,8 +279,16 @@ def test_cli_trim_and_linearize_on_wgs84(capsys):
     (["--planet", "wgs84", "--longitude-deg", "nan"], "--longitude-deg: expected a finite number"),
 ])
 def test_cli_bad_planet_options_are_one_line_exit_2(capsys, args, message):
+    """Unknown or out-of-range values, and options without effect (issue 16)."""
     for command in ("trim", "linearize"):
         rc = cli_main([command, "f86", *args])
         err = capsys.readouterr().err
         assert rc == 2
         assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_cli_linearize_refuses_the_seed_forms_on_a_planet(capsys):
+    for extra in (["--form", "parashar"], ["--states", "parashar", "--thesis-approximations"]):
+        assert cli_main(["linearize", "x15", "--planet", "wgs84", *extra]) == 2
+        err = capsys.readouterr().err
+        assert "forms are of the flat Earth" in err and len(err.strip().splitlines()) == 1

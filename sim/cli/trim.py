@@ -245,6 +245,11 @@ def _cmd_linearize(args) -> int:
         # lazy: python-control, for linearize only
         from flightsim.analysis.linearize import STATE_SETS, linearize
 
+        planet, _ = planet_choice(a)
+        if planet != "flat" and (a.form or a.thesis_approximations):
+            flag = "--form" if a.form else "--thesis-approximations"
+            raise _BadInput(f"{flag}: the seed documents' forms are of the flat Earth; they have "
+                            f"no meaning with --planet {a.planet}")
         if a.form:
             a.states = a.form
             a.inputs = a.inputs or {"darcy": "throttle,elevator", "parashar": "aileron,rudder"}[a.form]
@@ -254,7 +259,7 @@ def _cmd_linearize(args) -> int:
         lm = linearize(tp, states=states, inputs=_names(a.inputs), outputs=_names(a.outputs),
                        axes=a.axes, with_actuators=a.with_actuators,
                        thesis_approximations=a.thesis_approximations)
-        errata = _errata(a, lm)
+        errata = _errata(a, lm) if planet == "flat" else []  # the seeds' numbers are flat-Earth
         form = None
         if a.form:
             # lazy: the seed forms read the design library's data, for --form only
