@@ -211,17 +211,34 @@ def test_residual_is_polished_to_the_round_off_of_the_ecef_state(x15):
 
 
 def test_a_trim_on_the_rotating_earth_stays_steady_relative_to_local_ned(f86):
-    """Flown open loop for 10 s from the trim, airspeed, alpha and the attitude to the local
-    horizon stay put (the rates the trim gives the body are the ones that keep it there)."""
+    """Flown open loop for 10 s from a trim heading east or west (gravity and the frame's rates
+    do not change along a parallel), airspeed, alpha, the attitude to the local horizon and
+    the altitude stay put: the rates the trim gives the body keep it there."""
     # lazy: the integrator is not needed by the other tests
     from flightsim.core.simulate import simulate
 
     params = _on(f86, "wgs84")
-    tp = trim(params, speed_ft_s=500.0, altitude_ft=20000.0, latitude_deg=0.0, heading_deg=90.0)
-    log = simulate(params, tp.x, tp.u, 10.0, 0.01)
-    for k in ("V", "alpha", "theta", "phi", "beta"):
-        drift = np.max(np.abs(log[k] - tp.output(k)))
-        assert drift < (1e-6 if k == "V" else 1e-8), (k, drift)
+    for lat, psi in ((0.0, 90.0), (34.9, 270.0)):
+        tp = trim(params, speed_ft_s=500.0, altitude_ft=20000.0, latitude_deg=lat, heading_deg=psi)
+        log = simulate(params, tp.x, tp.u, 10.0, 0.01)
+        for k, tol in (("V", 1e-6), ("alpha", 1e-8), ("theta", 1e-8), ("phi", 1e-8), ("beta", 1e-8),
+                       ("psi", 1e-8), ("h", 1e-5)):
+            drift = np.max(np.abs(log[k] - tp.output(k)))
+            assert drift < tol, (lat, k, drift)
+        # the track: off the equator the bank that holds the heading (Coriolis, rhumb line) also
+        # turns the velocity off it by V sin(alpha) sin(phi) north: the latitude moves at
+        # v_n / (R_M + h), the meridian's radius of curvature written out
+        e2 = F_WGS84 * (2 - F_WGS84)
+        r_m = A_WGS84 * (1 - e2) / (1 - e2 * math.sin(lat * DEG) ** 2) ** 1.5
+        v_n = tp.output("v_north")
+        if lat:
+            a, f = tp.flight["alpha"], tp.flight["phi"]
+            assert v_n == pytest.approx(500.0 * math.sin(a) * math.sin(f) * math.sin(psi * DEG),
+                                        rel=1e-9)
+        else:
+            assert abs(v_n) < 1e-9
+        assert log["lat"][-1] - tp.output("lat") == pytest.approx(v_n * 10.0 / (r_m + 20000.0),
+                                                                   rel=1e-4, abs=1e-13)
 
 
 # ------------------------------------------------------------------------------ linearization
@@ -292,3 +309,20 @@ def test_cli_linearize_refuses_the_seed_forms_on_a_planet(capsys):
         assert cli_main(["linearize", "x15", "--planet", "wgs84", *extra]) == 2
         err = capsys.readouterr().err
         assert "forms are of the flat Earth" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_given_state_on_a_planet_turns_with_local_ned_as_the_trim_does(f86):
+    """``initial_condition(trimmed=False)`` at the trim's own alpha, pitch and controls rebuilds
+    the trim's state: the same ECEF position, attitude and inertial rates (Earth + transport)."""
+    from flightsim.analysis.condition import initial_condition
+
+    params = _on(f86, "wgs84")
+    kw = dict(latitude_deg=0.0, longitude_deg=10.0, heading_deg=90.0)
+    tp = trim(params, speed_ft_s=500.0, altitude_ft=10000.0, **kw)
+    x0, u, how = initial_condition(params, speed_fps=500.0, altitude_ft=10000.0, gamma_deg=0.0,
+                                   alpha_deg=math.degrees(tp.flight["alpha"]), controls=tp.controls,
+                                   trimmed=False, **kw)
+    assert how == "given"
+    assert x0 == pytest.approx(tp.x, rel=1e-9, abs=1e-12)
+    with pytest.raises(ValueError, match="latitude and longitude are for a planet"):
+        initial_condition(build(f86), speed_fps=500.0, trimmed=False, latitude_deg=10.0)

@@ -47,9 +47,16 @@ the navigation equations of sec. 1.6) and Etkin (Dynamics of Atmospheric Flight,
   coupling of those small rates).
 
 The position then moves over the planet, and with it the gravity and the NED frame's rate:
-the trim is steady to first order, exactly so only where the path is a parallel or a meridian
-of constant gravity (a circle along the equator on a sphere or on WGS-84). On the flat Earth
-latitude and longitude have no meaning and are refused.
+the trim is steady at its instant, and stays so exactly only where the track follows a parallel
+(level, not turning, heading east or west at the equator). Off the equator the bank that
+holds a constant heading against the Coriolis and rhumb-line side forces also turns the
+velocity off the heading (by ``V sin(alpha) sin(phi)`` north for a heading east or west), and
+the latitude drifts slowly with it. On the flat Earth latitude and longitude have no meaning
+and are refused.
+
+Near the Earth's radius the residual floor is set by the ECEF position (2e7 ft, so one unit in
+its last place is ~4e-9 ft): through the air density that moves the accelerations by ~1e-12
+ft/s^2, which is where the polish stops (1e-15 on the flat Earth, whose origin is nearby).
 
 The solver is a damped Gauss-Newton iteration whose Jacobian is exact: every
 unknown gets its own complex-step column (step ``1e-30 j``), each evaluated by the
