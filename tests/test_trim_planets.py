@@ -1,14 +1,14 @@
 """Trim and linearization on the round and the rotating WGS-84 Earth, against closed forms.
 
 The references are written out here from the navigation equations (Stevens & Lewis, Aircraft
-Control and Simulation, 3rd ed., sec. 1.6; Etkin, Dynamics of Atmospheric Flight, sec. 5.3),
+Control and Simulation, 3rd ed., ch. 1; Etkin, Dynamics of Atmospheric Flight, ch. 5),
 not taken from the kernel: in a trim steady relative to local NED the aerodynamic and thrust
 force per unit mass ``f`` balances gravitation, the centrifugal term of the Earth's rotation,
 the Coriolis term and the transport rate's centripetal term,
 
     f_n = (omega_turn + omega_en + 2 omega_ie) x v_n - G_n + omega_ie x (omega_ie x r_n),
 
-with gravitation ``G`` inverse-square plus J2 (Stevens & Lewis eq. 1.4-16).
+with gravitation ``G`` inverse-square plus the J2 zonal harmonic.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ def _on(ac, planet):
 
 
 def _c_bn(phi, theta, psi):
-    """NED to body, 3-2-1 Euler angles (written out: Stevens & Lewis eq. 1.3-20)."""
+    """NED to body, 3-2-1 Euler angles (written out, the 3-2-1 rotation product)."""
     cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
                               math.cos(psi), math.sin(psi))
     return np.array([[ct * cp, ct * sp, -st],

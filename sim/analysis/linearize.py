@@ -606,6 +606,9 @@ def _output_spec(params: Params, states: list[str], outputs: list[str]) -> list[
 
 # ----------------------------------------------------------------------------- thesis forms
 def _apply_thesis(tp: TrimPoint, names, axes, inputs, outputs, A, B, C, D):
+    if tp.params.env.planet_model is not None:
+        raise LinearizationError(f"thesis approximations are of the flat Earth; this trim is on "
+                                 f"planet {tp.params.env.planet_name!r}")
     canon = [_canonical(n) for n in names]
     if sorted(canon) == sorted(["beta", "phi", "p", "r"]) and axes == "stability":
         A, B = parashar_approximations(tp, names, A, B)

@@ -26,9 +26,9 @@ its attitude is not steady.
 
 On a planet (round or WGS-84, rotating or not: :mod:`flightsim.core.earth`) the trim is
 steady relative to the local North-East-Down frame that moves with the aircraft, the
-definition of Stevens & Lewis (Aircraft Control and Simulation, 3rd ed., sec. 3.6, with
-the navigation equations of sec. 1.6) and Etkin (Dynamics of Atmospheric Flight, sec. 5.3,
-"steady flight" over the round rotating Earth):
+definition of Stevens & Lewis (Aircraft Control and Simulation, 3rd ed.: steady-state flight
+in ch. 3, the rotating-Earth and navigation equations in ch. 1) and Etkin (Dynamics of
+Atmospheric Flight, ch. 5: the equations of motion over the round, rotating Earth):
 
 * the Earth-relative velocity is constant in body axes (V, alpha, beta fixed) and the
   attitude relative to local NED is constant, apart from the turn: the body turns relative to

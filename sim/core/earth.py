@@ -419,8 +419,8 @@ def navigation_rate_ned(v_ned, latitude, altitude, planet: Planet) -> np.ndarray
     """Rotation rate of local NED relative to inertial space, NED axes (rad/s), shape ``(3, ...)``.
 
     The Earth rate plus the transport rate of :func:`transport_rate_ned` (Stevens & Lewis,
-    3rd ed., eqs 1.6-12 and 1.6-13; Etkin, Dynamics of Atmospheric Flight, sec. 5.3), written
-    complex-safe for the trim and the linearization. ``v_ned`` has shape ``(3, ...)``.
+    3rd ed., ch. 1, the navigation equations; Etkin, Dynamics of Atmospheric Flight, ch. 5),
+    written complex-safe for the trim and the linearization. ``v_ned`` has shape ``(3, ...)``.
     """
     rn, rm = radii_of_curvature(latitude, planet)
     vn, ve = v_ned[0], v_ned[1]
