@@ -141,19 +141,33 @@ def _unique_names(modes: list[tuple[str, complex]]) -> list[tuple[str, complex]]
     return out
 
 
+def _roots(modes: list[tuple[str, complex]]) -> list[tuple[str, complex]]:
+    """Every eigenvalue with its mode's name (an oscillatory mode gives its pair)."""
+    out = []
+    for name, z in modes:
+        out.append((name, z))
+        if abs(z.imag) > 0:
+            out.append((name, z.conjugate()))
+    return out
+
+
 def _matched(reference: list[tuple[str, complex]], modes: list[tuple[str, complex]]) -> dict:
-    """Each reference (flat-Earth) mode's counterpart here, the nearest eigenvalue by an optimal
-    one-to-one assignment (the names the mode identification gives may change between planets:
-    a zero root of the flat Earth becomes the round Earth's height mode), with its own name."""
+    """Each reference (flat-Earth) mode's counterpart here: the eigenvalues are matched one to
+    one, nearest first, by an optimal assignment over all of them (the names the mode
+    identification gives may change between planets: the flat Earth's zero roots become the
+    round Earth's height mode, two slow real roots may merge into a pair); each reference mode
+    shows the root matched to its first (upper) eigenvalue, with that root's own name."""
     # lazy: scipy's assignment solver, for this table only
     from scipy.optimize import linear_sum_assignment
 
-    here = [(n, z if z.imag >= 0 else z.conjugate()) for n, z in modes]
-    cost = np.array([[abs(zr - zh) for _, zh in here] for _, zr in reference])
+    ref, here = _roots(reference), _roots(modes)
+    cost = np.array([[abs(zr - zh) for _, zh in here] for _, zr in ref])
     rows, cols = linear_sum_assignment(cost)
     out = {}
-    for i, j in zip(rows, cols, strict=True):
-        out[reference[i][0]] = [here[j][1].real, here[j][1].imag, here[j][0]]
+    for i, j in sorted(zip(rows, cols, strict=True)):
+        name = ref[i][0]
+        if name not in out:
+            out[name] = [here[j][1].real, here[j][1].imag, here[j][0]]
     return out
 
 
