@@ -130,7 +130,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "fly", help="fly a scenario: design, nonlinear flight, metrics, PNGs, recording",
         description="Fly a scenario and print its metrics; exit 0 when it passed, 1 when not. "
-                    "Options a scenario defines itself go after its name "
+                    "Options a scenario defines itself, and the planet options (--planet "
+                    "flat|round|wgs84, --latitude-deg, --longitude-deg, --heading-deg; for "
+                    "scenarios that fly on planets), go after its name "
                     "(flightsim fly NAME --help lists them).", epilog=epilog)
     p.add_argument("name", nargs="?", help="scenario name (or a scenario .py file); none: list them")
     sc.add_run_arguments(p)
