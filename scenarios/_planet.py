@@ -6,7 +6,8 @@ Earth's gravity is 1.2 % lower and the centrifugal relief V^2 / (R + h) 5.3 % of
 rotating Earth the Coriolis term 2 Omega V cos(lat) adds or takes 2.7 % more with the heading.
 :func:`planet_comparison` trims at the same speed and altitude on each planet and place,
 linearizes there, redoes the design there, flies its steps, flies the flat-Earth design there
-too, and puts trim, modes and decoupling side by side in one table.
+too, and puts trim, modes and decoupling side by side in one table. The flights are flightsim's
+own nonlinear model whatever plant the run chose (the JSBSim export flies a flat Earth only).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from flightsim.analysis.linearize import linearize
 from flightsim.analysis.trim import TrimPoint
 from flightsim.closedloop import metrics as mt
+from flightsim.closedloop.flight import fly
 from flightsim.closedloop.profiles import Step
 from flightsim.core import dynamics as dyn
 from flightsim.core.model import Aircraft
@@ -62,7 +64,7 @@ def effective_gravity(tp: TrimPoint) -> float:
 
 
 def planet_comparison(aircraft: Aircraft, trim_at: Callable[..., TrimPoint],
-                      design: Callable[[TrimPoint], tuple], fly: Callable, channels: Sequence[str],
+                      design: Callable[[TrimPoint], tuple], channels: Sequence[str],
                       amplitude: float, t_step: float, duration: float, dt: float, signals: dict,
                       places: Sequence[Where], progress=None) -> tuple[list[Column], str, dict]:
     """Flat Earth against each place: trim, modes, decoupling (design redone there; flat design).
@@ -75,8 +77,6 @@ def planet_comparison(aircraft: Aircraft, trim_at: Callable[..., TrimPoint],
     design : callable
         ``design(tp)`` -> ``(autopilot, plant)``: the scenario's law designed at that trim, and
         the linear plant its flights are predicted with.
-    fly : callable
-        The scenario's runner (:meth:`flightsim.scenario.base.Scenario.fly`).
     channels : sequence of str
         The two decoupled channels; each is stepped by ``amplitude`` at ``t_step`` for
         ``duration`` s at step ``dt``.

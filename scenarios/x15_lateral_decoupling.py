@@ -348,15 +348,16 @@ class X15LateralDecoupling(Scenario):
                             f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s")
 
     def _planets(self, res: ScenarioResult, places, prog) -> None:
-        """The flat Earth against the round and rotating Earth (an additive, reported section)."""
+        """The flat Earth against the round and rotating Earth (an additive, reported section;
+        flown on flightsim's model whatever the plant: the JSBSim export has no planet)."""
         def design(tp):
             law = lateral_laws(tp, pitch_damper_gain(tp)[0])["augmented"]
             return law.autopilot, linearize(tp, states=PLANT_STATES, axes="stability",
                                             inputs=EFFECTORS)
 
-        cols, table, data = planet_comparison(load_aircraft("x15"), reference_trim, design, self.fly,
-                                              CHANNELS, AMPLITUDE, T_STEP, CAMPAIGN_DURATION,
-                                              1.0 / RATE_HZ, SIGNALS, places, prog)
+        cols, table, data = planet_comparison(load_aircraft("x15"), reference_trim, design, CHANNELS,
+                                              AMPLITUDE, T_STEP, CAMPAIGN_DURATION, 1.0 / RATE_HZ,
+                                              SIGNALS, places, prog)
         res.tables.append(table)
         res.data["planet_comparison"] = data
         for c in cols[1:]:
