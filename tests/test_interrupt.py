@@ -149,3 +149,109 @@ def test_stale_temporary_folders_of_dead_processes_are_removed(tmp_path):
         assert made.name.startswith(f"flightsim-rrd-{os.getpid()}-")
     finally:
         made.rmdir()
+
+
+# --- open-loop simulate: flown in compiled chunks, so Ctrl-C lands between two -------------------
+_SIMULATE_WITH_MARKER = """
+import sys
+import time
+from pathlib import Path
+from flightsim.core import integrate
+from flightsim.cli.main import console_main
+run, calls, marker = integrate.rk4_run, [0], Path(sys.argv[1])
+def marked(*a):  # the real kernel; a file says the flight is under way (after 2 chunks), and the
+    calls[0] += 1  # chunks after that wait a little (time for the signal to land mid-flight)
+    if calls[0] == 3:
+        marker.write_text("flying")
+    if calls[0] >= 3:
+        time.sleep(0.5)
+    return run(*a)
+integrate.rk4_run = marked
+sys.argv = ["flightsim"] + sys.argv[2:]
+sys.exit(console_main())
+"""
+
+
+@pytest.mark.parametrize("how", ["SIGINT", "SIGTERM"])
+def test_ctrl_c_during_simulate_keeps_what_was_flown(tmp_path, how):
+    marker, rrd = tmp_path / "flying", tmp_path / "sim.rrd"
+    env = {**os.environ, "CI": "true"}
+    proc = subprocess.Popen([sys.executable, "-c", _SIMULATE_WITH_MARKER, str(marker), "simulate", "f86",
+                             "--duration", "4000", "--dt", "0.05", "--gamma-deg", "0",
+                             "--altitude-ft", "10000", "--speed-fps", "400", "--rrd", str(rrd)],
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        assert _wait_for(marker.exists, 600, proc), proc.communicate()[1][-3000:]
+        if how == "SIGINT":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, err[-3000:]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err[-3000:]
+    # interrupted after two or more whole chunks of 4096 steps of 0.05 s (204.8 s each)
+    head, _, where = lines[0].partition("; ")
+    assert head.startswith("flightsim: interrupted at t = "), lines[0]
+    t = float(head.split("= ")[1].split()[0])
+    assert t >= 2 * 4096 * 0.05 - 1e-6 and t < 4000, lines[0]
+    assert where == f"recording written to {rrd}", lines[0]
+    rec = open_recordings(rrd)[0]
+    assert rec.properties["status"].startswith("interrupted"), rec.properties["status"]
+    t_rec, _ = rec.series("/log/states")
+    assert t_rec[-1] == pytest.approx(t, abs=1e-3)
+
+
+def test_simulate_is_the_same_bits_whatever_its_chunks(monkeypatch):
+    """The open-loop flight in compiled chunks of 4096 steps, of 7 steps and in one call: identical
+    states and outputs, bit for bit (the model is autonomous; each chunk starts from the last row)."""
+    import numpy as np
+    from flightsim.analysis.trim import trim
+    from flightsim.core import simulate as sim
+    from flightsim.core.model import load_aircraft
+    from flightsim.core.params import build
+
+    params = build(load_aircraft("f86"))
+    tp = trim(params, speed_ft_s=400.0, gamma_deg=0.0)
+    logs = []
+    for steps in (4096, 7, 10**9):
+        monkeypatch.setattr(sim, "INTERRUPT_STEPS", steps)
+        logs.append(sim.simulate(params, tp.x, tp.u, 30.0, 1 / 120))
+    for log in logs[1:]:
+        assert log.status == logs[0].status and len(log) == len(logs[0]) == 3601
+        assert np.array_equal(log.X.view(np.uint64), logs[0].X.view(np.uint64))
+        assert np.array_equal(log.Y.view(np.uint64), logs[0].Y.view(np.uint64))
+
+
+def test_simulate_interrupted_carries_its_log(monkeypatch):
+    """A Ctrl-C in the third compiled call: FlightInterrupted at the end of the second chunk, with
+    the log of the rows flown (the end of chunk two), status interrupted."""
+    from flightsim.analysis.trim import trim
+    from flightsim.core import integrate
+    from flightsim.core import simulate as sim
+    from flightsim.core.model import load_aircraft
+    from flightsim.core.params import build
+
+    params = build(load_aircraft("f86"))
+    tp = trim(params, speed_ft_s=400.0, gamma_deg=0.0)
+    run, calls = integrate.rk4_run, [0]
+
+    def stop_third(*a):
+        calls[0] += 1
+        if calls[0] == 3:
+            raise KeyboardInterrupt
+        return run(*a)
+
+    monkeypatch.setattr(integrate, "rk4_run", stop_third)
+    monkeypatch.setattr(sim, "INTERRUPT_STEPS", 100)
+    with pytest.raises(FlightInterrupted) as info:
+        sim.simulate(params, tp.x, tp.u, 30.0, 0.01)
+    exc = info.value
+    assert exc.t_s == pytest.approx(2.0, abs=1e-12)
+    assert len(exc.log) == 201 and exc.log.status.startswith("interrupted")
+    assert exc.log.t[-1] == pytest.approx(2.0, abs=1e-12)

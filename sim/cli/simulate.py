@@ -130,7 +130,20 @@ def _cmd_simulate(args) -> int:
 
 
 def _simulate_and_report(args, path, spawn, connect, process) -> int:
-    log = simulate_from_args(args)
+    # lazy: numba; the recording process goes first
+    from flightsim.core.simulate import FlightInterrupted
+
+    try:
+        log = simulate_from_args(args)
+    except FlightInterrupted as exc:  # keep what was flown: record it, then stop with one line
+        if exc.log is not None and len(exc.log) > 1 and (path is not None or spawn or connect is not None):
+            try:
+                record_simulation(exc.log, args, path, spawn=spawn, connect=connect, process=process,
+                                  command=command_line("flightsim simulate", simulate_args(args)))
+            except Exception:  # noqa: BLE001 (the one line then says "no recording")
+                pass
+            exc.recording = [str(path)] if path is not None and Path(path).is_file() else []
+        raise
     ac, how = log.params.aircraft, log.meta["initial_condition"]
     wrote = []
     if args.csv:

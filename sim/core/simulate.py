@@ -15,6 +15,9 @@ from flightsim.core.params import Environment, Params, build
 from flightsim.core.state import controls_vector
 from flightsim.validation import check_log_size
 
+#: steps per compiled call of an open-loop flight (Ctrl-C lands between two)
+INTERRUPT_STEPS = 4096
+
 
 class FlightInterrupted(KeyboardInterrupt):  # noqa: N818 (a KeyboardInterrupt, named as one)
     """Ctrl-C (or SIGTERM, which the command line turns into it) during a flight.
@@ -28,12 +31,15 @@ class FlightInterrupted(KeyboardInterrupt):  # noqa: N818 (a KeyboardInterrupt, 
         The flight's time when it was stopped, s (None: not known, e.g. inside one compiled call).
     recording : list of str
         The recording files written of what was flown (set by whoever wrote them).
+    log : FlightLog or None
+        What was flown up to ``t_s``, when the runner that stopped keeps it (:func:`simulate`).
     """
 
     def __init__(self, t_s: float | None = None, recording: list[str] | None = None) -> None:
         super().__init__("interrupted" if t_s is None else f"interrupted at t = {t_s:.6g} s")
         self.t_s = t_s
         self.recording = list(recording or [])
+        self.log: FlightLog | None = None
 
 
 @dataclass
@@ -198,15 +204,28 @@ def simulate(
     X = np.empty((n + 1, params.nx))
     Y = np.empty((n + 1, params.ny))
     env_vec = integrate.envelope_vector(params.aircraft.envelope)
-    try:  # one compiled call: Ctrl-C lands when it returns, the time reached unknown
-        rows, status = integrate.rk4_run(t0, x0, U, dt, *params.arrays, env_vec, X, Y)
+    rows, status, k = 1, 0, 0
+    X[0] = x0
+    try:  # compiled calls of INTERRUPT_STEPS: Ctrl-C lands between two, at a known time
+        while k < n and status == 0:  # (the model is autonomous: the chunks give the same bits)
+            k1 = min(k + INTERRUPT_STEPS, n)
+            got, status = integrate.rk4_run(t0 + k * dt, X[k], U[k:k1], dt, *params.arrays, env_vec,
+                                            X[k:k1 + 1], Y[k:k1 + 1])
+            rows, k = k + got, k1
     except FlightInterrupted:
         raise
     except KeyboardInterrupt:
-        raise FlightInterrupted(None) from None
+        exc = FlightInterrupted(t0 + dt * (rows - 1))
+        exc.log = _log(params, t0, dt, duration, X, Y, U, rows, "interrupted (Ctrl-C)")
+        raise exc from None
+    return _log(params, t0, dt, duration, X, Y, U, rows, integrate.STATUS[status])
+
+
+def _log(params: Params, t0: float, dt: float, duration: float, X: np.ndarray, Y: np.ndarray,
+         U: np.ndarray, rows: int, status: str) -> FlightLog:
+    """The flight log of the first ``rows`` rows (views)."""
     t = t0 + dt * np.arange(rows)
     Ulog = np.vstack([U, U[-1:]])[:rows]
     meta = {"aircraft": params.aircraft.name, "dt": dt, "integrator": "rk4",
             "duration": duration, "planet": params.env.planet}
-    return FlightLog(t=t, X=X[:rows], Y=Y[:rows], U=Ulog, params=params,
-                     status=integrate.STATUS[status], meta=meta)
+    return FlightLog(t=t, X=X[:rows], Y=Y[:rows], U=Ulog, params=params, status=status, meta=meta)
