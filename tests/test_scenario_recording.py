@@ -363,3 +363,16 @@ def test_a_recording_that_cannot_be_written_is_not_a_success(f86_quick, tmp_path
     assert "records: PASSED" in out  # the metrics and verdict still print
     assert err.strip().splitlines() == ["flightsim: error: recording not written: RecordingError: "
                                         "no space left on device"]
+
+
+def test_one_recording_error_for_the_recorder_the_process_and_replay():
+    """Issue 15 item 6: one RecordingError, defined once, raised by the recording process, the
+    recorder and replay alike (a ValueError: a recording that cannot be written or read)."""
+    import flightsim.recording as package
+    from flightsim.recording import process, recorder, replay, streaming
+
+    for mod in (process, recorder, replay, streaming):
+        assert mod.RecordingError is package.RecordingError
+    assert RecordingError is package.RecordingError and issubclass(RecordingError, ValueError)
+    with RecordingProcess() as p, pytest.raises(package.RecordingError, match="ZeroDivisionError"):
+        p.call(divmod, 1, 0)

@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     if recorded:
         # lazy: the recording modules, for a run that records
         from flightsim.nesc.recording import record_cases
-        from flightsim.recording.recorder import RecordingError
+        from flightsim.recording import RecordingError
 
         cmd = "flightsim nesc " + " ".join(ids)
         try:

@@ -52,7 +52,7 @@ def register(subparsers) -> None:
 
 def _cmd_replay(args) -> int:
     # lazy: numpy and the recorder, when the command runs
-    from flightsim.recording.recorder import RecordingError
+    from flightsim.recording import RecordingError
 
     try:
         return _inputs(args) if args.inputs else _replay(args)

@@ -251,13 +251,13 @@ def record_simulation(log: FlightLog, args, path: str | Path | None = None, *, s
     name = f"{log.params.aircraft.name} simulate"
     if process is not None and process.alive and path is not None and not spawn and connect is None:
         # lazy: numpy, after the recording process starts
+        from flightsim.recording import RecordingError
         from flightsim.recording.layout import rows_of
-        from flightsim.scenario.recording import RecordingError as ProcessError
 
         try:  # plain rows and the summary: that process does not import the dynamics
             process.call(write_flight_log, rows_of(log), str(path), props, name, flight_summary_markdown(log))
             return
-        except ProcessError:
+        except RecordingError:
             if process.alive:  # it ran and failed: the same would fail here
                 raise
     record_flight_log(log, path, spawn=spawn, connect=connect, properties=props, name=name)
@@ -277,7 +277,7 @@ def refly_simulate(props: dict[str, Any], out: Path, allow_scripts: frozenset[Pa
     they are checked as the command checks them (:func:`check_flight_args`). Runs no script.
     """
     # lazy: the recorder, when a recording is re-flown
-    from flightsim.recording.recorder import RecordingError
+    from flightsim.recording import RecordingError
 
     try:
         flight = json.loads(props["args"]) if isinstance(props.get("args"), str) else None

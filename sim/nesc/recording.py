@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 from flightsim.nesc.cases import WRAPPED, CaseComparison, Trajectory, _wrap, reference_values
+from flightsim.recording import RecordingError
 from flightsim.recording.process import temp_folder
 from flightsim.recording.recorder import (
     DEFAULT_GRPC_URL,
     TIMELINE,
-    RecordingError,
     package_versions,
     viewer_listening,
 )

@@ -17,11 +17,9 @@ import sys
 import threading
 from concurrent.futures import Future
 
+from flightsim.recording import RecordingError
+
 __all__ = ["RecordingError", "RecordingProcess", "prestart", "start_process", "take_prestarted"]
-
-
-class RecordingError(RuntimeError):
-    """The recording process failed (its message names the error it raised)."""
 
 
 class RecordingProcess:

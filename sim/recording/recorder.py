@@ -88,6 +88,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from flightsim.recording import RecordingError
 from flightsim.recording.layout import FlightLayout, FlightRows, file_sha256, layout_of
 from flightsim.recording.view import (
     STATE_GROUPS,
@@ -132,10 +133,6 @@ PATH_STRIP_S = 1.0
 DEFAULT_GRPC_URL = "rerun+http://127.0.0.1:9876/proxy"
 #: how long closing waits for the sinks (a viewer that stopped listening), s
 FLUSH_TIMEOUT_S = 30.0
-
-
-class RecordingError(ValueError):
-    """A recording that cannot be written or read (missing, truncated, foreign, ...)."""
 
 
 def add_recording_arguments(parser) -> None:

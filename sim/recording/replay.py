@@ -22,8 +22,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from flightsim.recording import RecordingError
 from flightsim.recording import compat as rerun_compat
-from flightsim.recording.recorder import TIMELINE, RecordingError
+from flightsim.recording.recorder import TIMELINE
 from flightsim.recording.reflyers import UnknownReflyer, reflyer
 
 #: properties that hold lists (every other property value is a scalar)

@@ -40,11 +40,11 @@ from flightsim.core.params import build
 from flightsim.core.simulate import FlightLog, simulate
 from flightsim.core.state import make_state, set_auxiliary_states
 from flightsim.core.units import DEG, wrap_angle
+from flightsim.recording import RecordingError
 from flightsim.recording.recorder import (
     COLORS,
     STATE_GROUPS,
     Recorder,
-    RecordingError,
     file_sha256,
     flight_summary_markdown,
 )

@@ -33,10 +33,10 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from flightsim.recording import RecordingError
 from flightsim.recording.recorder import (
     DEFAULT_GRPC_URL,
     Recorder,
-    RecordingError,
     exit_status,
     viewer_listening,
 )

@@ -48,9 +48,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from flightsim.recording import RecordingError
 from flightsim.recording.layout import ControlLayout, FlightLayout, FlightRows, rows_of
 from flightsim.recording.process import (
-    RecordingError,
     RecordingProcess,
     _receive,
     _send,
@@ -60,7 +60,6 @@ from flightsim.recording.process import (
     temp_folder,
 )
 from flightsim.recording.recorder import DEFAULT_GRPC_URL, Recorder, append_to_recording, viewer_listening
-from flightsim.recording.recorder import RecordingError as ReplayError
 from flightsim.recording.reflyers import register_reflyer
 from flightsim.recording.streaming import BackgroundRecorder
 from flightsim.recording.view import STATE_GROUPS
@@ -151,33 +150,33 @@ def refly_scenario(props: dict[str, Any], out: Path, allow_scripts: frozenset[Pa
     a = _recorded_args(props)
     name = a.get("scenario")
     if not isinstance(name, str) or not name:
-        raise ReplayError(f"property args: expected a scenario name under 'scenario', found "
+        raise RecordingError(f"property args: expected a scenario name under 'scenario', found "
                           f"{type(name).__name__}")
     extra = a.get("extra") or {}
     if not isinstance(extra, dict):
-        raise ReplayError(f"property args: expected a table of scenario options under 'extra', found "
+        raise RecordingError(f"property args: expected a table of scenario options under 'extra', found "
                           f"{type(extra).__name__}")
     extra = dict(extra)
     plant = extra.pop("plant", "nonlinear")
     autopilot = extra.pop("autopilot", None)
     if autopilot is not None and (not isinstance(autopilot, str) or ":" in autopilot):
-        raise ReplayError(f"re-flying scenario {name!r}: its autopilot is a file "
+        raise RecordingError(f"re-flying scenario {name!r}: its autopilot is a file "
                           f"({autopilot}); replay runs no code a recording names")
     script = name.endswith(".py") or "/" in name or "\\" in name
     if script and Path(name).resolve() not in allow_scripts:
-        raise ReplayError(f"re-flying scenario {name!r}: the recording names a scenario script; replay "
+        raise RecordingError(f"re-flying scenario {name!r}: the recording names a scenario script; replay "
                           f"runs no code a recording names (to run that file, give it yourself: "
                           f"--allow-script {name})")
     try:
         scenario = get(name, allow_script=script)
     except ScenarioError as exc:
-        raise ReplayError(f"re-flying scenario {name!r}: {exc}") from None
+        raise RecordingError(f"re-flying scenario {name!r}: {exc}") from None
     result = scenario.execute(RunOptions(quick=bool(a.get("quick")), rrd=Path(out),
                                          extra=extra, plant=plant, autopilot=autopilot))
     if result.error:
-        raise ReplayError(f"re-flying scenario {name!r} failed: {result.error}")
+        raise RecordingError(f"re-flying scenario {name!r} failed: {result.error}")
     if not Path(out).is_file():
-        raise ReplayError(f"re-flying scenario {name!r} wrote no recording "
+        raise RecordingError(f"re-flying scenario {name!r} wrote no recording "
                           f"({'; '.join(result.notes) or 'no flights to record'})")
 
 
@@ -189,7 +188,7 @@ def _recorded_args(props: dict[str, Any]) -> dict[str, Any]:
     except ValueError:
         a = None
     if not isinstance(a, dict):
-        raise ReplayError("property args: expected the recorded arguments as a JSON object, found "
+        raise RecordingError("property args: expected the recorded arguments as a JSON object, found "
                           + ("none" if raw is None else type(raw).__name__ if not isinstance(raw, str)
                              else "text that is not one"))
     return a
