@@ -71,3 +71,29 @@ def test_every_signal_has_a_tab():
 def test_recording_to_nothing_is_a_clear_error(capsys):
     assert main(["nesc", "01", "--connect", f"rerun+http://127.0.0.1:{free_port()}/proxy"]) == 2
     assert "no Rerun viewer is listening" in capsys.readouterr().err
+
+
+def test_an_interrupted_run_keeps_the_cases_it_finished(tmp_path, capsys, monkeypatch):
+    """Ctrl-C while case 02 flies: case 01, recorded as it finished, is at --rrd; one line, 130."""
+    import tempfile
+
+    import flightsim.cli.nesc as cli_nesc
+
+    fly = cli_nesc.fly_case
+
+    def stop_at_02(cid, **kw):
+        if cid == "02":
+            raise KeyboardInterrupt
+        return fly(cid, **kw)
+
+    monkeypatch.setattr(cli_nesc, "fly_case", stop_at_02)
+    out = tmp_path / "nesc.rrd"
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    assert main(["nesc", "01", "02", "--rrd", str(out)]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"flightsim: interrupted; recording written to {out}"]
+    reader = RrdReader(out)
+    assert len(reader.recordings()) == 1
+    assert not list(tmp.iterdir())  # the run's temporary folder is gone

@@ -67,6 +67,63 @@ def _fail(msg: str) -> int:
     return 2
 
 
+class _RecordingFailed(Exception):
+    """A case's recording could not be written (its message says why)."""
+
+
+def _finish_recording(rec) -> list[Path]:
+    from flightsim.recording import RecordingError  # lazy: the recording modules, when recording
+
+    try:
+        return rec.finish()
+    except (RecordingError, OSError) as exc:
+        raise _RecordingFailed(str(exc)) from None
+
+
+def _finish_quietly(rec) -> list[Path]:
+    try:
+        return rec.finish()
+    except Exception:  # noqa: BLE001 (an interrupted run's one line then says "no recording")
+        return []
+
+
+def _report_case(args, cid, traj, cases, dirs, results, rec) -> int:
+    """Compare, write and record one flown case, print its line; 1 when it failed, else 0."""
+    try:
+        refs = load_reference(cid, args.reference, cases=cases)
+    except NescError:
+        refs = {}
+    cmp = compare(traj, refs, args.rule)
+    entry = {"case": cid, "title": traj.case.title, "status": traj.status,
+             "wall_time_s": traj.wall_time_s, "simulated_s": float(traj.t[-1]),
+             "dt": traj.dt, "integrator": traj.integrator,
+             "reference": "shared" if refs else "none here",
+             "verdict": cmp.verdict, "comparison": cmp.to_dict()}
+    tag = "Atmos_" + cid.replace(".", "p")
+    if "csv" in dirs:
+        entry["csv"] = str(write_csv(traj, dirs["csv"] / f"{tag}_flightsim.csv"))
+    if "png" in dirs:
+        entry["png"] = str(plot_overlay(traj, refs, dirs["png"] / f"{tag}_flightsim.png",
+                                        cmp if cmp.compared else None))
+    results.append(entry)
+    if rec is not None:
+        from flightsim.recording import RecordingError  # lazy: the recording modules, when recording
+
+        try:
+            rec.add(traj, refs, cmp if cmp.compared else None)
+        except (RecordingError, OSError) as exc:
+            raise _RecordingFailed(str(exc)) from None
+    if not args.json:
+        head = (f"case {cid:5s} {traj.status:10s} {traj.t[-1]:6.1f} s simulated in "
+                f"{traj.wall_time_s:6.2f} s")
+        if args.table:
+            print(head)
+            print(cmp.table())
+        else:
+            print(f"{head}  {cmp.summary()}")
+    return 0 if traj.completed and cmp.passed else 1  # no reference data does not pass either
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the subcommand; returns the exit status."""
     try:
@@ -96,58 +153,38 @@ def run(args: argparse.Namespace) -> int:
     if args.reference and not Path(args.reference).is_dir():
         return _fail(f"--reference {args.reference}: no such folder")
     results = []
-    recorded = []
     status = 0
-    for cid in ids:
-        try:
-            traj = fly_case(cid, dt=args.dt, cases=cases)
-        except NescError as exc:
-            return _fail(str(exc))
-        try:
-            refs = load_reference(cid, args.reference, cases=cases)
-        except NescError:
-            refs = {}
-        cmp = compare(traj, refs, args.rule)
-        entry = {"case": cid, "title": traj.case.title, "status": traj.status,
-                 "wall_time_s": traj.wall_time_s, "simulated_s": float(traj.t[-1]),
-                 "dt": traj.dt, "integrator": traj.integrator,
-                 "reference": "shared" if refs else "none here",
-                 "verdict": cmp.verdict, "comparison": cmp.to_dict()}
-        tag = "Atmos_" + cid.replace(".", "p")
-        if "csv" in dirs:
-            entry["csv"] = str(write_csv(traj, dirs["csv"] / f"{tag}_flightsim.csv"))
-        if "png" in dirs:
-            entry["png"] = str(plot_overlay(traj, refs, dirs["png"] / f"{tag}_flightsim.png",
-                                            cmp if cmp.compared else None))
-        results.append(entry)
-        if args.rrd or args.spawn or args.connect is not None:
-            recorded.append((traj, refs, cmp if cmp.compared else None))
-        if not traj.completed or not cmp.passed:  # no reference data does not pass either
-            status = 1
-        if not args.json:
-            head = (f"case {cid:5s} {traj.status:10s} {traj.t[-1]:6.1f} s simulated in "
-                    f"{traj.wall_time_s:6.2f} s")
-            if args.table:
-                print(head)
-                print(cmp.table())
-            else:
-                print(f"{head}  {cmp.summary()}")
-    out = {"rule": args.rule, "cases": results}
-    if recorded:
+    rec = None
+    if args.rrd or args.spawn or args.connect is not None:
         # lazy: the recording modules, for a run that records
-        from flightsim.nesc.recording import record_cases
-        from flightsim.recording import RecordingError
+        from flightsim.nesc.recording import CaseRecordings
 
-        cmd = "flightsim nesc " + " ".join(ids)
-        try:
-            files = record_cases(recorded, Path(args.rrd) if args.rrd else None, spawn=args.spawn,
-                                 connect=args.connect, properties={"command": cmd})
-        except (RecordingError, OSError) as exc:
-            return _fail(f"recording: {exc}")
-        out["recording"] = [str(f) for f in files]
-        if not args.json:
-            for f in files:
-                print(f"  wrote {f}")
+        rec = CaseRecordings(Path(args.rrd) if args.rrd else None, spawn=args.spawn, connect=args.connect,
+                             properties={"command": "flightsim nesc " + " ".join(ids)})
+    try:
+        for cid in ids:
+            try:
+                traj = fly_case(cid, dt=args.dt, cases=cases)
+            except NescError as exc:  # the cases flown before it are kept
+                kept = [] if rec is None else _finish_quietly(rec)
+                return _fail(str(exc) + (f" (the cases before it recorded to {', '.join(map(str, kept))})"
+                                         if kept else ""))
+            status |= _report_case(args, cid, traj, cases, dirs, results, rec)
+        out = {"rule": args.rule, "cases": results}
+        if rec is not None:
+            files = _finish_recording(rec)
+            out["recording"] = [str(f) for f in files]
+            if not args.json:
+                for f in files:
+                    print(f"  wrote {f}")
+    except _RecordingFailed as exc:
+        return _fail(f"recording: {exc}")
+    except KeyboardInterrupt as exc:  # the cases finished so far are kept, in one file
+        exc.recording = [] if rec is None else [str(f) for f in _finish_quietly(rec)]
+        raise
+    finally:
+        if rec is not None:
+            rec.close()
     if args.json:
         print(json.dumps(out, indent=2, default=float))
     return status

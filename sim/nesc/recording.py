@@ -37,7 +37,8 @@ from flightsim.recording.recorder import (
 from flightsim.recording.view import time_axis
 from flightsim.scenario.recording import place_files
 
-__all__ = ["GROUPS", "case_blueprint", "case_summary_markdown", "group_of", "record_case", "record_cases"]
+__all__ = ["GROUPS", "CaseRecordings", "case_blueprint", "case_summary_markdown", "group_of", "record_case",
+           "record_cases"]
 
 #: the participants' colours (sim_01 .. sim_06) and ours
 _SIM_COLORS = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (140, 86, 75), (227, 119, 194),
@@ -215,26 +216,61 @@ def record_case(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
     rec.disconnect()
 
 
+class CaseRecordings:
+    """The recording of a ``flightsim nesc`` run, written case by case as each is flown.
+
+    :meth:`add` records a finished case at once (to a file of its own in a temporary folder,
+    and to the viewers); :meth:`finish` puts the files at ``path`` (merged) and returns them. An
+    interrupted run calls :meth:`finish` too, and keeps the cases it finished. The temporary
+    folder goes on every way out (use it as a context manager).
+    """
+
+    def __init__(self, path: Path | None, *, spawn: bool = False, connect: str | None = None,
+                 properties: Mapping | None = None) -> None:
+        self.path = None if path is None else Path(path)
+        self.spawn, self.connect, self.properties = spawn, connect, dict(properties or {})
+        self._tmp = None if path is None else Path(temp_folder("nesc-rrd"))
+        self._files: list[Path] = []
+        self._k = 0
+
+    def add(self, traj: Trajectory, refs: Mapping, comparison: CaseComparison | None) -> None:
+        """Record one finished case."""
+        k, self._k = self._k, self._k + 1
+        spawn = self.spawn and k == 0  # the first case starts the viewer, the next connect to it
+        connect = self.connect if self.connect is not None else ("default" if self.spawn and k else None)
+        f = None if self._tmp is None else self._tmp / f"{k:02d}.rrd"
+        if f is None and not spawn and connect is None:
+            return
+        record_case(traj, refs, comparison, f, spawn=spawn, connect=connect, properties=self.properties)
+        if f is not None:
+            self._files.append(f)
+
+    def finish(self) -> list[Path]:
+        """Put the recorded cases at ``path`` (one file; one per case beside it when the ``rerun``
+        tool cannot merge) and return the files; none without a path or a case."""
+        files, self._files = self._files, []
+        if self.path is None or not files:
+            return []
+        return place_files(files, self.path)[0]
+
+    def close(self) -> None:
+        """Remove the temporary folder (what :meth:`finish` did not place goes with it)."""
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def __enter__(self) -> CaseRecordings:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def record_cases(entries: Sequence[tuple[Trajectory, Mapping, CaseComparison | None]],
                  path: Path | None, *, spawn: bool = False, connect: str | None = None,
                  properties: Mapping | None = None) -> list[Path]:
     """Record several cases: one recording each, merged into ``path`` (or one file each beside it
     when the ``rerun`` tool cannot merge). Returns the files written."""
-    if path is None:
-        for k, (traj, refs, cmp) in enumerate(entries):
-            record_case(traj, refs, cmp, None, spawn=spawn and k == 0,
-                        connect=connect if connect is not None else ("default" if spawn and k else None),
-                        properties=properties)
-        return []
-    tmp = Path(temp_folder("nesc-rrd"))
-    try:
-        files = []
-        for k, (traj, refs, cmp) in enumerate(entries):
-            f = tmp / f"{k:02d}.rrd"
-            record_case(traj, refs, cmp, f, spawn=spawn and k == 0,
-                        connect=connect if connect is not None else ("default" if spawn and k else None),
-                        properties=properties)
-            files.append(f)
-        return place_files(files, Path(path))[0]
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with CaseRecordings(path, spawn=spawn, connect=connect, properties=properties) as rec:
+        for traj, refs, cmp in entries:
+            rec.add(traj, refs, cmp)
+        return rec.finish()
