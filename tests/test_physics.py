@@ -229,3 +229,41 @@ def test_tables_interpolate_and_clamp():
     fm = (m - 0.2) / 0.2
     cm_q = 0.5 * ((-1.0 + fm * (-2.0 + 1.0)) + (-3.0 + fm * (-5.0 + 3.0)))
     assert y[dyn.Y_C + 4] == pytest.approx(cm_q * y[dyn.Y_QHAT], rel=1e-12)
+
+
+def test_drag_and_roll_damping_against_their_closed_forms():
+    """A body with drag and roll damping only, in (nearly) zero gravity, flying along its x axis at sea
+    level: the speed and the roll rate against the two-equation point model solved here, whose
+    density is the ISA sea-level value (1.225 kg/m^3 = 0.0023768924 slug/ft^3), not the model's.
+
+    V' = -rho S C_D V^2 / (2 m) (so V = V0 / (1 + k V0 t)), and
+    p' = rho V^2 S b (C_l0 + C_lp p b / (2 V)) / (2 Ixx), whose steady state at constant V is
+    p_ss = -2 V C_l0 / (b C_lp). A sign error on the whole force or moment sum (or on the dynamic
+    pressure) makes the body speed up or its roll diverge: this catches it without JSBSim.
+    """
+    cd, cl0, clp = 0.05, 0.002, -0.4
+    aero = {"axes": "stability", "CD": {"const": Q(cd)}, "Cl": {"const": Q(cl0), "p_hat": Q(clp)}}
+    d = body_dict(aero=aero)
+    d["mass"]["Ixz"] = Q(0.0, "slug*ft^2")
+    # g = 1e-9 ft/s^2: an environment needs a positive g; over 5 s it moves the body 1e-8 ft
+    P = build(aircraft_from_dict(d, path="drag-roll"), Environment(g_ft_s2=1e-9))
+    ac = P.aircraft
+    rho, V0, T = 0.0023768924, 300.0, 5.0
+    x0 = make_state(P, V=V0, altitude=0.0, alpha=0.0, theta=0.0)
+    log = simulate(P, x0, None, T, 1e-3)
+    assert log.completed
+
+    def point(t, s):
+        v, p = s
+        return [-rho * ac.S * cd * v * v / (2 * ac.mass),
+                rho * v * v * ac.S * ac.b * (cl0 + clp * p * ac.b / (2 * v)) / (2 * ac.inertia[0, 0])]
+
+    ref = solve_ivp(point, (0.0, T), [V0, 0.0], t_eval=log.t, rtol=1e-12, atol=1e-12, method="DOP853")
+    k = rho * ac.S * cd / (2 * ac.mass)
+    np.testing.assert_allclose(ref.y[0], V0 / (1 + k * V0 * log.t), rtol=1e-10)  # the closed form
+    np.testing.assert_allclose(log["V"], ref.y[0], rtol=1e-6)
+    np.testing.assert_allclose(log["p"], ref.y[1], rtol=1e-6, atol=1e-9)
+    # the roll rate settles near the steady state of the speed it has slowed to
+    p_ss = -2 * log["V"][-1] * cl0 / (ac.b * clp)
+    assert log["p"][-1] == pytest.approx(p_ss, rel=0.02)
+    assert log["V"][-1] < V0 and log["p"][-1] > 0
