@@ -89,6 +89,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from flightsim.recording import RecordingError
+from flightsim.recording.integrity import ENTITY, column_checksum, property_checksum
 from flightsim.recording.layout import FlightLayout, FlightRows, file_sha256, layout_of
 from flightsim.recording.view import (
     STATE_GROUPS,
@@ -227,7 +228,8 @@ def _arrow_types() -> dict:
 
 
 def _scalar_column(values: np.ndarray):
-    """A ``Scalars`` column, one row per row of ``values``, straight from the numpy buffer.
+    """A ``Scalars`` column, one row per row of ``values``, straight from the numpy buffer, with
+    its row lengths and flat values (for its checksum, :mod:`flightsim.recording.integrity`).
 
     ``rr.Scalars.columns`` copies and re-partitions its input in Python (~2 ms per
     24,000 x 17 array); this wraps the contiguous buffer as Arrow without a copy.
@@ -238,31 +240,38 @@ def _scalar_column(values: np.ndarray):
     v = np.ascontiguousarray(values, dtype=np.float64)
     n = v.shape[0]
     k = v.size // n if n else 1
-    return rr.ComponentColumn(rr.Scalars.descriptor_scalars(), _Arrow(pa.array(v.reshape(-1))),
-                              offsets=np.arange(0, n * k + 1, k, dtype=np.int32))
+    flat = v.reshape(-1)
+    return (rr.ComponentColumn(rr.Scalars.descriptor_scalars(), _Arrow(pa.array(flat)),
+                               offsets=np.arange(0, n * k + 1, k, dtype=np.int32)),
+            np.full(n, k, dtype=np.int64), flat)
 
 
 def _vector_column(descriptor, values: np.ndarray):
-    """A column of fixed-size float32 vectors (translations, quaternions), one per row."""
+    """A column of fixed-size float32 vectors (translations, quaternions), one per row (with its
+    row lengths and flat values, as :func:`_scalar_column`)."""
     import pyarrow as pa
     import rerun as rr
 
     v = np.ascontiguousarray(values, dtype=np.float32)
-    arr = pa.FixedSizeListArray.from_arrays(pa.array(v.reshape(-1)), type=_arrow_types()[v.shape[1]])
-    return rr.ComponentColumn(descriptor, _Arrow(arr))
+    flat = v.reshape(-1)
+    arr = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=_arrow_types()[v.shape[1]])
+    return rr.ComponentColumn(descriptor, _Arrow(arr)), np.full(v.shape[0], v.shape[1], dtype=np.int64), flat
 
 
 def _strips_column(strips: list[np.ndarray]):
-    """A ``LineStrips3D`` column with one strip per row."""
+    """A ``LineStrips3D`` column with one strip per row (with its row lengths and flat values,
+    as :func:`_scalar_column`)."""
     import pyarrow as pa
     import rerun as rr
 
     pts = np.ascontiguousarray(np.vstack(strips), dtype=np.float32)
+    flat = pts.reshape(-1)
     t = _arrow_types()["strip"]
-    inner = pa.FixedSizeListArray.from_arrays(pa.array(pts.reshape(-1)), type=t.value_type)
-    off = np.concatenate([[0], np.cumsum([len(s) for s in strips])]).astype(np.int32)
+    inner = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=t.value_type)
+    sizes = np.array([len(s) for s in strips], dtype=np.int64)
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int32)
     arr = pa.ListArray.from_arrays(pa.array(off), inner, type=t)
-    return rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), _Arrow(arr))
+    return rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), _Arrow(arr)), 3 * sizes, flat
 
 
 @functools.lru_cache(maxsize=512)
@@ -342,6 +351,8 @@ class Recorder:
         self._t0_ns = 0
         self._limits_started = False
         self._closed = False
+        self._sums: list[list] = []  # checksums of the columns sent and not yet logged
+        self._batches = 0
 
     # --- set up ---------------------------------------------------------------------
     def begin(self, params: Params | FlightLayout, *, channels: Mapping[str, str] | Sequence[str] = (),
@@ -528,7 +539,6 @@ class Recorder:
     def _send(self, t, X, Y, U) -> None:
         import rerun as rr
 
-        rec = self._rec
         t_ns = _ns(t)
         if self._origin is None:
             self._origin = self._layout.ned(X[:1])[0].copy()
@@ -536,11 +546,10 @@ class Recorder:
             self._log_model(rr)
         if self._dt_ns is None and t.size > 1:
             self._dt_ns = int(t_ns[1] - t_ns[0])
-        tc = [rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))]
-        rec.send_columns("log/states", indexes=tc, columns=[_scalar_column(X)])
+        self._columns(rr, "log/states", t_ns, _scalar_column(X))
         if self.outputs:
-            rec.send_columns("log/outputs", indexes=tc, columns=[_scalar_column(Y)])
-        rec.send_columns("log/inputs", indexes=tc, columns=[_scalar_column(U)])
+            self._columns(rr, "log/outputs", t_ns, _scalar_column(Y))
+        self._columns(rr, "log/inputs", t_ns, _scalar_column(U))
         keep = self._display_mask(t_ns)
         self._last = (t[-1:], X[-1:], Y[-1:], U[-1:], bool(keep[-1]))
         if keep.all():
@@ -548,6 +557,28 @@ class Recorder:
         elif keep.any():
             self._send_display(rr, t[keep], t_ns[keep], X[keep], Y[keep], U[keep])
         self.rows += t.size
+        self._send_checksums()
+
+    def _columns(self, rr, entity: str, t_ns: np.ndarray, *parts) -> None:
+        """Send columns (each ``(column, row lengths, flat values)``) of an entity at times
+        ``t_ns``, and keep each one's checksum for :meth:`_send_checksums`."""
+        tc = [rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))]
+        self._rec.send_columns(entity, indexes=tc, columns=[c for c, _, _ in parts])
+        if t_ns.size:
+            ent = "/" + entity
+            self._sums.extend([ent, str(c.descriptor), int(t_ns[0]), int(t_ns[-1]), int(t_ns.size),
+                               column_checksum(t_ns, lengths, flat)] for c, lengths, flat in parts)
+
+    def _send_checksums(self) -> None:
+        """Log the checksums of the columns sent since the last time (one static component)."""
+        if not self._sums:
+            return
+        import rerun as rr
+
+        key = f"b{self._batches:06d}"
+        self._batches += 1
+        self._rec.log(ENTITY[1:], rr.AnyValues(**{key: json.dumps(self._sums)}), static=True)
+        self._sums = []
 
     def _display_mask(self, t_ns: np.ndarray) -> np.ndarray:
         """Rows shown in the plots and 3-D views: one per 1/``display_hz`` bin of time from the start.
@@ -563,11 +594,10 @@ class Recorder:
         return (t_ns - self._t0_ns) % bin_ns < self._dt_ns
 
     def _send_display(self, rr, t, t_ns, X, Y, U) -> None:
-        rec, p = self._rec, self._layout
-        tc = [rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))]
+        p = self._layout
 
         def send(entity, values):
-            rec.send_columns(entity, indexes=tc, columns=[_scalar_column(values)])
+            self._columns(rr, entity, t_ns, _scalar_column(values))
 
         yi = p.yidx
         for entity, names, deg, _labels, _unit in STATE_GROUPS:
@@ -580,9 +610,9 @@ class Recorder:
         pos = p.ned(X) - self._origin
         quat = X[:, [si["q1"], si["q2"], si["q3"], si["q0"]]]  # xyzw: NED->body quaternion
         rot = _vector_column(rr.Transform3D.descriptor_quaternion(), quat)
-        rec.send_columns("world/aircraft", indexes=tc, columns=[
-            _vector_column(rr.Transform3D.descriptor_translation(), pos), rot])
-        rec.send_columns("attitude/aircraft", indexes=tc, columns=[rot])
+        trans = _vector_column(rr.Transform3D.descriptor_translation(), pos)
+        self._columns(rr, "world/aircraft", t_ns, trans, rot)
+        self._columns(rr, "attitude/aircraft", t_ns, rot)
         self._send_path(rr, t, pos)
 
     def _send_path(self, rr, t, pos, final: bool = False) -> None:
@@ -613,8 +643,7 @@ class Recorder:
             prev, start = pos[e], e + 1
         self._last_point = prev.copy()
         times = t[ends]
-        tc = [rr.TimeColumn(TIMELINE, duration=_ns(times).astype("timedelta64[ns]"))]
-        self._rec.send_columns("world/path", indexes=tc, columns=[_strips_column(strips)])
+        self._columns(rr, "world/path", _ns(times), _strips_column(strips))
         self._send_limits(rr, times)
 
     def _send_limits(self, rr, times) -> None:
@@ -623,13 +652,12 @@ class Recorder:
         if not self._limits_started:
             times = np.concatenate([[self._t0_ns / 1e9], times])
             self._limits_started = True
-        tc = [rr.TimeColumn(TIMELINE, duration=_ns(times).astype("timedelta64[ns]"))]
+        t_ns = _ns(times)
         for c in p.input_names:
             ctl = p.controls[c]
             lim = np.array([ctl.min, ctl.max])
             lim = np.degrees(lim) if ctl.kind == "surface" else lim
-            self._rec.send_columns(f"controls/{c}/limits", indexes=tc,
-                                   columns=[_scalar_column(np.tile(lim, (len(times), 1)))])
+            self._columns(rr, f"controls/{c}/limits", t_ns, _scalar_column(np.tile(lim, (len(times), 1))))
 
     def log_series(self, entity: str, t: np.ndarray, values: np.ndarray) -> None:
         """Any time history: ``values`` one row per time (one or more series), sent as one column."""
@@ -640,8 +668,8 @@ class Recorder:
         v = np.asarray(values, dtype=np.float64)
         if v.shape[0] != t.size:
             raise RecordingError(f"log_series {entity}: {v.shape[0]} rows of values for {t.size} times")
-        tc = [rr.TimeColumn(TIMELINE, duration=_ns(t).astype("timedelta64[ns]"))]
-        self._rec.send_columns(entity, indexes=tc, columns=rr.Scalars.columns(scalars=v))
+        self._columns(rr, entity, _ns(t), _scalar_column(v.reshape(t.size, -1)))
+        self._send_checksums()
 
     def log_channel(self, name: str, t: np.ndarray, *, command=None, nonlinear=None, linear=None,
                     final: bool | None = None) -> None:
@@ -704,7 +732,8 @@ class Recorder:
                 self._send_path(rr, np.empty(0), np.empty((0, 3)), final=True)
         finally:
             self.status = status or self.status or "completed"
-            self.set_properties({"status": self.status, "rows": self.rows})
+            self._send_checksums()
+            self.set_properties({"status": self.status, "rows": self.rows, "checksums": self._batches})
             self._closed = True
             try:
                 self._rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
@@ -728,7 +757,7 @@ class Recorder:
 
 def _send_properties(rec, props: Mapping[str, Any]) -> None:
     """Recording properties under ``flightsim``: str, numbers, lists; dicts as JSON, booleans as
-    ``"true"``/``"false"``, None as ``""``."""
+    ``"true"``/``"false"``, None as ``""``; and their checksums (:mod:`flightsim.recording.integrity`)."""
     import rerun as rr
 
     values = {}
@@ -743,6 +772,9 @@ def _send_properties(rec, props: Mapping[str, Any]) -> None:
             v = ""
         values[k] = v
     rec.send_property("flightsim", rr.AnyValues(**values))
+    # each one's checksum beside it (the later ones win, as the properties do)
+    rec.log(ENTITY[1:], rr.AnyValues(**{f"p_{k}": str(property_checksum(v)) for k, v in values.items()}),
+            static=True)
 
 
 def append_to_recording(path: str | Path, recording_id: str, *, summary: str | None = None,

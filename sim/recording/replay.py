@@ -13,7 +13,10 @@ that differ.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import sys
 import tempfile
 import warnings
 from collections.abc import Sequence
@@ -24,6 +27,8 @@ from typing import Any
 import numpy as np
 from flightsim.recording import RecordingError
 from flightsim.recording import compat as rerun_compat
+from flightsim.recording.integrity import ENTITY as INTEGRITY
+from flightsim.recording.integrity import verify
 from flightsim.recording.recorder import TIMELINE
 from flightsim.recording.reflyers import UnknownReflyer, reflyer
 
@@ -151,7 +156,7 @@ def open_recordings(path: str | Path) -> list[Recording]:
     problem = rerun_compat.framing_problem(path)
     if problem is not None:
         raise RecordingError(f"{path}: not a readable Rerun recording, truncated or damaged: {problem}")
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught, _rust_stderr() as panicked:
         warnings.simplefilter("always")
         try:
             reader = RrdReader(path)
@@ -167,6 +172,12 @@ def open_recordings(path: str | Path) -> list[Recording]:
                 raise RecordingError(other) from None
             raise RecordingError(f"{path}: not a readable Rerun recording, truncated or damaged? "
                                  f"({exc})") from None
+        except BaseException as exc:  # the reader's Rust code panicked (pyo3's PanicException)
+            if type(exc).__name__ != "PanicException":
+                raise
+            panicked.append(exc)
+            raise RecordingError(f"{path}: damaged: the Rerun reader failed on it "
+                                 f"({' '.join(str(exc).split())})") from None
     complete = not any("no footer" in str(w.message) for w in caught)
     recs = [_read_store(path, chunks, complete) for chunks in streams]
     recs = [r for r in recs if r is not None]
@@ -176,6 +187,59 @@ def open_recordings(path: str | Path) -> list[Recording]:
     if not recs:
         raise RecordingError(f"{path}: a Rerun recording, but not a flightsim one (no flightsim properties)")
     return recs
+
+
+@contextlib.contextmanager
+def _rust_stderr():
+    """Hold what the reader's Rust code writes to stderr (a panic's message and backtrace): it
+    goes out after the read, unless the read panicked (the error then says it in one line)."""
+    panicked: list[BaseException] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no file descriptor 2 to hold
+        yield panicked
+        return
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield panicked
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            if not panicked:
+                held.seek(0)
+                text = held.read()
+                if text:
+                    sys.stderr.write(text.decode(errors="replace"))
+
+
+def open_recordings_apart(path: str | Path) -> list[Recording]:
+    """:func:`open_recordings` in a recording process of its own (:mod:`flightsim.recording.process`):
+    some damage makes the Rerun reader abort the process that reads it, past any handler.
+
+    Raises
+    ------
+    RecordingError
+        As :func:`open_recordings`, and ``damaged`` when the reader took its process down.
+    """
+    from flightsim.recording.process import RecordingProcess
+
+    try:
+        proc = RecordingProcess()
+    except OSError:  # no second process: read here
+        return open_recordings(path)
+    try:
+        return proc.call(open_recordings, str(path))
+    except RecordingError as exc:
+        if proc.alive:  # it raised: its own message
+            raise RecordingError(str(exc).removeprefix("RecordingError: ")) from None
+        raise RecordingError(f"{path}: damaged: the Rerun reader crashed on it") from None
+    finally:
+        if proc.alive:
+            proc.close()
+        else:
+            proc.kill()
 
 
 def open_recording(path: str | Path) -> Recording:
@@ -213,7 +277,14 @@ def _read_store(path: Path, chunks, complete: bool) -> Recording | None:
                 continue
             off, vals = _flatten(rb.column(c))
             parts.setdefault((ent, c), []).append((t_ns, off, vals))
+    integrity: dict[str, str] = {}
     for _row, ent, cols, d in sorted(static, key=lambda s: s[0]):
+        if ent == INTEGRITY:  # rows merged by the batcher: each component where it is set
+            for k in cols:
+                for v in d[k]:
+                    if v is not None:
+                        integrity[k] = v[0] if isinstance(v, list) and v else v
+            continue
         if ent == "/__properties/flightsim":
             props.update({k: _unwrap(k, d[k][-1]) for k in cols})
         if "SeriesLines:names" in d:
@@ -229,6 +300,7 @@ def _read_store(path: Path, chunks, complete: bool) -> Recording | None:
         base = np.cumsum([0] + [p[1][-1] for p in pieces[:-1]])
         off = np.concatenate([pieces[0][1][:1]] + [p[1][1:] + b for p, b in zip(pieces, base, strict=True)])
         columns[key] = Column(t, off, np.concatenate([p[2] for p in pieces]))
+    verify(path, props, columns, integrity, complete)
     return Recording(path, props, columns, names, texts, complete)
 
 
@@ -433,7 +505,7 @@ def replay(path: str | Path, keep: str | Path | None = None,
         The recording cannot be read or does not say how to re-fly it.
     """
     allowed = frozenset(Path(p).resolve() for p in allow_scripts)
-    recs = open_recordings(path)
+    recs = open_recordings_apart(path)  # a file from anywhere: read where a crash cannot take us down
     groups: dict[tuple[str, str], list[Recording]] = {}
     for rec in recs:
         if "replay_entry" not in rec.properties:
