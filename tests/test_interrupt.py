@@ -5,7 +5,8 @@ Ctrl-C (SIGINT to the process group, as a terminal sends it) or SIGTERM (to the 
 recording written to …``), exit 130, no traceback; the recording of what was flown is written
 and readable; the run's temporary folders are gone. The progress marker polled for is the first
 flight's file in the run's temporary recording folder (the subprocess gets its own TMPDIR), so
-the signal lands mid-run, after a flight and before the last one.
+the signal lands mid-run, after a flight and before the last one. The progress marker is the
+first flight's file in the folder the run writes beside its target (``run.rrd.partial-*``).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def _interrupt_fly(tmp_path: Path, send) -> tuple[int, str, str, Path, Path]:
                             cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
-        flown = _wait_for(lambda: any(tmp.glob("flightsim-rrd-*/000.rrd")), 600, proc)
+        flown = _wait_for(lambda: any(tmp_path.glob("run.rrd.partial-*/000.rrd")), 600, proc)
         assert flown, "no flight was recorded (the run ended or took too long)"
         send(proc)
         out, err = proc.communicate(timeout=180)
@@ -77,6 +78,7 @@ def _check(rc, out, err, rrd, tmp):
                             for r, run in zip(recs, runs, strict=True))), runs
     # the run's temporary folders are gone (the recording process's as well)
     assert _wait_for(lambda: not list(tmp.glob("flightsim-*")), 30), list(tmp.iterdir())
+    assert not list(rrd.parent.glob("run.rrd.partial-*"))
 
 
 def test_ctrl_c_during_fly(tmp_path):
@@ -132,8 +134,8 @@ def test_stale_temporary_folders_of_dead_processes_are_removed(tmp_path):
                           text=True, check=True)
     dead_pid = int(dead.stdout)
     old = time.time() - 2 * STALE_AFTER_S
-    left = tmp_path / f"flightsim-rrd-{dead_pid}-abc"      # killed an hour ago or more: removed
-    young = tmp_path / f"flightsim-rrd-{dead_pid}-def"     # killed a minute ago: kept (for now)
+    left = tmp_path / f"flightsim-rrd-{dead_pid}-abc"      # its process gone: removed
+    young = tmp_path / f"flightsim-rrd-{dead_pid}-def"     # made just now: kept (for now)
     mine = tmp_path / f"flightsim-rrd-{os.getpid()}-ghi"   # a live process's: kept
     other = tmp_path / "flightsim-something"               # not one of ours: kept
     for d in (left, young, mine, other):
@@ -255,3 +257,34 @@ def test_simulate_interrupted_carries_its_log(monkeypatch):
     assert exc.t_s == pytest.approx(2.0, abs=1e-12)
     assert len(exc.log) == 201 and exc.log.status.startswith("interrupted")
     assert exc.log.t[-1] == pytest.approx(2.0, abs=1e-12)
+
+
+def test_sigkill_leaves_what_was_recorded_beside_the_target(tmp_path):
+    """SIGKILL of the whole process group (the command and its recording process) mid-run: the
+    flights recorded so far are readable in ``run.rrd.partial-*`` beside the target, and no
+    temporary folder is left in the temporary directory (there is none to leave)."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    rrd = tmp_path / "run.rrd"
+    env = {**os.environ, "TMPDIR": str(tmp), "CI": "true"}
+    proc = subprocess.Popen([FLIGHTSIM, "fly", "f86-glidepath-airspeed", "--quick", "--rrd", str(rrd)],
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        # the second flight's file begun: the first one's is whole (they are written in turn)
+        second = lambda: list(tmp_path.glob("run.rrd.partial-*/001.rrd"))  # noqa: E731
+        assert _wait_for(second, 600, proc), "no flight was recorded (the run ended or took too long)"
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    partial = list(tmp_path.glob("run.rrd.partial-*"))
+    assert len(partial) == 1 and not rrd.exists()
+    files = sorted(partial[0].glob("[0-9][0-9][0-9].rrd"))
+    assert files
+    recs = open_recordings(files[0])  # the first flight, whole (written before the kill)
+    assert recs and recs[0].columns[("/log/states", "Scalars:scalars")].t_ns.size > 1
+    assert not [p for p in tmp.iterdir() if p.name.startswith("flightsim-")], list(tmp.iterdir())

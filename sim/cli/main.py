@@ -281,7 +281,7 @@ def console_main() -> int:
     from flightsim.recording.process import clean_stale_temp_folders  # lazy: only the command cleans up
 
     one_blas_thread()
-    clean_stale_temp_folders()  # what a SIGKILL left behind, an hour ago or more
+    clean_stale_temp_folders()  # what a SIGKILL left behind (its process gone)
     try:
         previous = signal.signal(signal.SIGTERM, _terminate)
     except ValueError:  # not the main thread: leave signals alone

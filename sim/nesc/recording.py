@@ -229,7 +229,7 @@ class CaseRecordings:
                  properties: Mapping | None = None) -> None:
         self.path = None if path is None else Path(path)
         self.spawn, self.connect, self.properties = spawn, connect, dict(properties or {})
-        self._tmp = None if path is None else Path(temp_folder("nesc-rrd"))
+        self._tmp = None if path is None else Path(temp_folder("nesc-rrd", beside=self.path))
         self._files: list[Path] = []
         self._k = 0
 

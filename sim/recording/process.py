@@ -180,16 +180,24 @@ def _receive(stream) -> bytes:
 
 
 # ----------------------------------------------------------------------- temporary folders
-#: how old a temporary folder left behind (its process killed) must be before a later start
-#: removes it, s
-STALE_AFTER_S = 3600.0
+#: how old a temporary folder left behind (its process gone) must be before a later start
+#: removes it, s (its process id is checked too: this only guards a process just started)
+STALE_AFTER_S = 60.0
 
 
-def temp_folder(kind: str) -> str:
-    """A new temporary folder ``flightsim-<kind>-<pid>-XXXX`` (the pid says whose it is, so that
-    :func:`clean_stale_temp_folders` can tell one left by a killed process from one in use)."""
+def temp_folder(kind: str, beside: str | os.PathLike | None = None) -> str:
+    """A new folder for a run's files while it runs: ``flightsim-<kind>-<pid>-XXXX`` in the
+    temporary folder (the pid says whose it is, so that :func:`clean_stale_temp_folders` can tell
+    one left by a killed process from one in use), or, ``beside`` a recording's target,
+    ``<target>.partial-<pid>-XXXX`` next to it: a run killed outright (SIGKILL, the one way out
+    that cannot clean up) leaves what it recorded there, where its user looks for it."""
     import tempfile
 
+    if beside is not None:
+        target = os.fspath(beside)
+        folder = os.path.dirname(target) or "."
+        os.makedirs(folder, exist_ok=True)
+        return tempfile.mkdtemp(prefix=f"{os.path.basename(target)}.partial-{os.getpid()}-", dir=folder)
     return tempfile.mkdtemp(prefix=f"flightsim-{kind}-{os.getpid()}-")
 
 

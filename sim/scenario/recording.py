@@ -318,7 +318,8 @@ class FlightWriter:
         self.target = None if target is None else Path(target)
         self.connect = connect
         self.notes: list[str] = []
-        self._tmpdir = Path(temp_folder("rrd")) if target is not None else None
+        # beside the target: a killed run leaves its flights there (<target>.partial-*/NNN.rrd)
+        self._tmpdir = Path(temp_folder("rrd", beside=self.target)) if target is not None else None
         self._open: dict[int, tuple[Any, Path | None]] = {}
         self._closing: dict[int, threading.Thread] = {}
         self._errors: dict[int, BaseException] = {}
