@@ -1,4 +1,5 @@
-"""One validation layer for flightsim's input files: aircraft TOML, plant TOML/JSON, DAVE-ML.
+"""One validation layer for flightsim's input files: aircraft TOML, plant TOML/JSON, DAVE-ML,
+CSV inputs (:func:`read_csv_table`) and recordings (:func:`check_recording_file`).
 
 Every loader reads its file through :func:`read_text` and :func:`parse_toml` /
 :func:`parse_json` (size cap, encoding, nesting depth), and checks what it takes from the
@@ -17,8 +18,9 @@ second description of the same format without removing any of that code.
 
 Limits (documented in ``aircraft/README.md``):
 
-* files: at most :data:`MAX_TEXT_BYTES` (TOML, JSON) or :data:`MAX_XML_BYTES` (DAVE-ML);
-  UTF-8 text without NUL bytes;
+* files: at most :data:`MAX_TEXT_BYTES` (TOML, JSON), :data:`MAX_XML_BYTES` (DAVE-ML),
+  :data:`MAX_CSV_BYTES` (CSV) or :data:`MAX_RRD_BYTES` (recordings); text is UTF-8 without
+  NUL bytes;
 * nesting: tables and arrays at most :data:`MAX_DEPTH` deep, XML elements at most
   :data:`MAX_XML_DEPTH` deep;
 * numbers: finite, never a bool; integers beyond a float's range are refused;
@@ -31,7 +33,7 @@ import difflib
 import json
 import math
 import tomllib
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -459,3 +461,147 @@ def check_log_size(rows: float, columns: int, what: str, error: Error = ValueErr
         raise error(one_line(f"{what}: the flight log would need {_size(need)} ({rows:.4g} rows x "
                              f"{columns} columns x 8 bytes); expected at most half{have}: shorten "
                              "the duration or lengthen dt"))
+
+
+# ------------------------------------------------------------------------------ CSV tables
+#: the largest CSV flight log read, bytes (a 60 s flight at 120 Hz is 1.5 MB)
+MAX_CSV_BYTES = 512 * 2**20
+
+
+def _cell(text: str) -> str:
+    """A CSV cell as a message shows it: quoted, at most 24 characters."""
+    return repr(text if len(text) <= 24 else text[:21] + "...")
+
+
+def read_csv_table(path: str | Path, error: Error, first_columns: Mapping[str, str],
+                   max_bytes: int = MAX_CSV_BYTES) -> tuple[list[str], np.ndarray]:
+    """A CSV file of numbers under one header line, checked: size and encoding
+    (:func:`read_text`), a first column among ``first_columns`` (column name -> the kind of file
+    it starts; otherwise the first line is not shown: the file may be anything), unique column names, the same number of
+    values on every line, every value a finite number, and the first column (time) increasing.
+
+    Returns the header's names (stripped) and the values, one row per data line. Every error
+    names the file, the line and the column, what was expected and what was found.
+    """
+    import csv  # lazy: the parser needs neither csv nor numpy
+    import io
+
+    import numpy as np
+
+    text = read_text(path, error, "CSV", max_bytes)
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise error(f"{path}: not a readable CSV file ({exc})") from None
+    if not rows or not rows[0]:
+        raise error(f"{path}: line 1: expected a header line of column names, found an empty line")
+    head = [h.strip() for h in rows[0]]
+    if head[0] not in first_columns:
+        kinds = " or ".join(f"{kind} (first column {col!r})" for col, kind in first_columns.items())
+        raise error(f"{path}: line 1: expected {kinds}, found a first line that is neither (not shown)")
+    seen: dict[str, int] = {}
+    for j, h in enumerate(head, start=1):
+        if not h:
+            raise error(f"{path}: line 1, column {j}: expected a column name, found an empty one")
+        if h in seen:
+            raise error(f"{path}: line 1, column {j}: expected unique column names, found {h!r} "
+                        f"again (column {seen[h]})")
+        seen[h] = j
+    data = np.empty((len(rows) - 1, len(head)))
+    n = 0
+    for i, r in enumerate(rows[1:], start=2):
+        if not r:
+            continue
+        if len(r) != len(head):
+            raise error(f"{path}: line {i}: expected {len(head)} values (one per column), found {len(r)}")
+        for j, v in enumerate(r):
+            try:
+                x = float(v)
+            except ValueError:
+                raise error(f"{path}: line {i}, column {head[j]!r}: expected a number, found "
+                            f"{_cell(v.strip())}") from None
+            if not math.isfinite(x):
+                raise error(f"{path}: line {i}, column {head[j]!r}: expected a finite number, found {x}")
+            data[n, j] = x
+        if n and not data[n, 0] > data[n - 1, 0]:
+            raise error(f"{path}: line {i}, column {head[0]!r}: expected a time after the previous "
+                        f"line's {data[n - 1, 0]:.9g}, found {data[n, 0]:.9g}")
+        n += 1
+    if n < 2:
+        raise error(f"{path}: expected a header and at least two lines of data, found {n}")
+    return head, data[:n]
+
+
+# ------------------------------------------------------------------------------ recordings
+#: the largest recording read, bytes (reading holds all of it in memory)
+MAX_RRD_BYTES = 4 * 2**30
+#: an .rrd stream: a 12-byte header (the magic, the writer's version, options), then messages,
+#: each a 16-byte header (kind and length, little-endian u64) and its payload; kind 0 ends the
+#: stream, and its payload (the manifest) may be followed by a 32-byte trailer with ``RRF2FOOT``
+RRD_MAGIC = b"RRF2"
+_RRD_KINDS = (0, 1, 2, 3)
+_RRD_TRAILER = 32
+
+
+def check_recording_file(path: str | Path, error: Error, max_bytes: int = MAX_RRD_BYTES) -> None:
+    """A recording file, checked before the Rerun reader sees it: there, at most ``max_bytes``,
+    a Rerun file (its header), and whole (its message framing, :func:`rrd_framing_problem`).
+    A foreign file (not Rerun's) and a damaged one (Rerun's, cut or garbled) get different lines."""
+    p = Path(path)
+    try:
+        if not p.is_file():
+            raise error(f"{p}: no such recording file" if not p.exists() else
+                        f"{p}: expected a recording file, found a folder or a device")
+        size = p.stat().st_size
+        with p.open("rb") as f:
+            head = f.read(4)
+    except OSError as exc:
+        raise error(f"{p}: cannot read the recording ({exc.strerror or exc})") from None
+    if size > max_bytes:
+        raise error(f"{p}: {size} bytes; expected a recording of at most {max_bytes} bytes")
+    if size == 0:
+        raise error(f"{p}: expected a Rerun recording (.rrd), found an empty file")
+    if head != RRD_MAGIC:
+        older = head[:3] == b"RRF" and head[3:4] in (b"0", b"1")
+        raise error(f"{p}: expected a Rerun recording (.rrd, starting {RRD_MAGIC.decode()}), found "
+                    + (f"one in an older Rerun format ({head.decode()})" if older else
+                       "a file of another kind (not a recording)"))
+    problem = rrd_framing_problem(p)
+    if problem is not None:
+        raise error(f"{p}: damaged: a Rerun recording, but {problem}")
+
+
+def rrd_framing_problem(path: str | Path) -> str | None:
+    """What is wrong with an ``.rrd`` file's message framing, or None when every message is whole.
+
+    Rerun's own reader skips an incomplete last message with a log line and reads what comes
+    before; a damaged file must be reported as damaged, naming the message, before anything
+    compares its contents. A file that ends on a message boundary without an end marker (a
+    writer that was killed) is whole as far as it goes: None.
+    """
+    import struct
+
+    data = Path(path).read_bytes()
+    off, k, size = 0, 0, len(data)
+    while off < size:
+        if data[off:off + 4] != RRD_MAGIC or size - off < 12:
+            return f"byte {off}: expected an RRF2 stream header, found {data[off:off + 4]!r}"
+        off += 12
+        while True:
+            if off == size:
+                return None
+            if size - off < 16:
+                return f"message {k} at byte {off}: its header is cut off ({size - off} of 16 bytes)"
+            kind, length = struct.unpack_from("<QQ", data, off)
+            if kind not in _RRD_KINDS:
+                return f"message {k} at byte {off}: unknown kind {kind} (damaged)"
+            if off + 16 + length > size:
+                return (f"message {k} at byte {off}: {length} bytes long, past the end of the file "
+                        f"({size} bytes): truncated")
+            off += 16 + length
+            k += 1
+            if kind == 0:
+                if size - off >= _RRD_TRAILER and data[off + 20:off + 28] == b"RRF2FOOT":
+                    off += _RRD_TRAILER
+                break
+    return None

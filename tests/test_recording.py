@@ -302,7 +302,7 @@ def test_unreadable_files_give_clear_errors(f86, tmp_path):
             open_recording(p)
     with pytest.raises(RecordingError, match="no such recording file"):
         open_recording(tmp_path / "missing.rrd")
-    with pytest.raises(RecordingError, match="truncated or damaged"):
+    with pytest.raises(RecordingError, match="damaged: a Rerun recording, but .* truncated"):
         open_recording(tmp_path / "truncated.rrd")
     # a Rerun recording, but not a flight
     import rerun as rr

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -152,8 +153,9 @@ def test_replay_bad_input_exits_2_with_one_line(tmp_path, capsys):
     log = simulate_from_args(sim_args())
     record_flight_log(log, tmp_path / "noreplay.rrd")  # no replay_entry
     record_flight_log(log, tmp_path / "evil.rrd", properties={"replay_entry": "os:system"})
-    cases = {"missing.rrd": "no such recording file", "t.rrd": "truncated or damaged",
-             "f.rrd": "not a readable Rerun recording", "noreplay.rrd": "does not say how to re-fly it",
+    cases = {"missing.rrd": "no such recording file", "t.rrd": "damaged: a Rerun recording, but",
+             "f.rrd": "found a file of another kind (not a recording)",
+             "noreplay.rrd": "does not say how to re-fly it",
              "evil.rrd": "not a registered re-flyer"}
     capsys.readouterr()
     for name, text in cases.items():
@@ -263,6 +265,77 @@ def test_inputs_bad_input(tmp_path, capsys):
     assert "first column" in capsys.readouterr().err
     with pytest.raises(RecordingError):
         open_recording(bad)
+
+
+def test_csv_inputs_are_checked_line_by_line(tmp_path, capsys):
+    """Every bad CSV input is one line naming the file, the line and column, what was expected
+    and what was found, and exit 2 (the validation layer's read_csv_table and the mapping)."""
+    params = build(load_aircraft("f86"))
+    log = pulsed_flight(params, duration=0.5)
+    good = log.to_csv(tmp_path / "good.csv").read_text().splitlines()
+    head = good[0].split(",")
+    col = {h.rsplit(" [", 1)[0]: j for j, h in enumerate(head)}
+
+    def with_cell(line, name, value):
+        rows = [r.split(",") for r in good]
+        rows[line - 1][col[name]] = value
+        return "\n".join(",".join(r) for r in rows) + "\n"
+
+    def headed(old, new):
+        return "\n".join([good[0].replace(old, new)] + good[1:]) + "\n"
+
+    rad = "[rad]"
+    cases = {
+        "nan.csv": (with_cell(3, "alpha", "nan"),
+                    f"line 3, column 'alpha {rad}': expected a finite number, found nan"),
+        "word.csv": (with_cell(4, "q", "fast"),
+                     "line 4, column 'q [rad/s]': expected a number, found 'fast'"),
+        "time.csv": (with_cell(5, "t", "0"),
+                     "line 5, column 't [s]': expected a time after the previous line's"),
+        "limit.csv": (with_cell(6, "elevator_cmd", "1.5"),
+                      f"line 6, column 'elevator_cmd {rad}': expected elevator within its limits"),
+        "unknown.csv": (headed("alpha [rad]", "alfa [rad]"),
+                        f"column 'alfa {rad}': expected a column of F-86's flight log (a signal, a state "
+                        "or a <control>_cmd) (did you mean 'alpha'?), found an unknown name"),
+        "unit.csv": (headed("alpha [rad]", "alpha [deg]"),
+                     "column 'alpha [deg]': expected alpha in [rad], found [deg]"),
+        "twice.csv": (headed("beta [rad]", "alpha [rad]"),
+                      f"expected unique column names, found 'alpha {rad}'"),
+        "short.csv": ("\n".join(good[:2]) + "\n",
+                      "expected a header and at least two lines of data, found 1"),
+        "latin1.csv": (None, "not a text CSV file"),
+    }
+    for name, (text, message) in cases.items():
+        f = tmp_path / name
+        if text is None:
+            f.write_bytes(("\n".join(good) + "\n").encode().replace(b"t [s]", b"t [s]\xe9", 1))
+        else:
+            f.write_text(text)
+        with pytest.raises(FlightFileError, match=re.escape(message)):
+            fly_inputs(f, "f86")
+        capsys.readouterr()
+        assert main(["replay", "--inputs", str(f), "f86", "--no-rrd"]) == 2, name
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and str(f) in err and message in err, err
+
+
+def test_recordings_are_checked_before_the_reader_sees_them(tmp_path):
+    """Foreign files, older formats, empty and damaged ones, and a size bound: one line each."""
+    from flightsim.validation import check_recording_file
+
+    f = tmp_path / "x.rrd"
+    unknown_kind = b"RRF2" + bytes(8) + (7).to_bytes(8, "little") + bytes(8)
+    for content, message in ((b"", "found an empty file"), (b"PK\x03\x04zipzip", "a file of another kind"),
+                             (b"RRF1" + bytes(40), "an older Rerun format (RRF1)"),
+                             (unknown_kind, "but message 0 at byte 12: unknown kind 7")):
+        f.write_bytes(content)
+        with pytest.raises(RecordingError, match=re.escape(message)):
+            open_recording(f)
+    f.write_bytes(b"RRF2" + bytes(100))
+    with pytest.raises(RecordingError, match="expected a recording of at most 50 bytes"):
+        check_recording_file(f, RecordingError, max_bytes=50)
+    with pytest.raises(RecordingError, match="found a folder"):
+        open_recording(tmp_path)
 
 
 @pytest.mark.slow

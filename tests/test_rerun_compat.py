@@ -15,6 +15,7 @@ from flightsim.core.state import make_state
 from flightsim.recording import compat as rerun_compat
 from flightsim.recording.recorder import RecordingError, record_flight_log
 from flightsim.recording.replay import open_recordings
+from flightsim.validation import rrd_framing_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,7 +41,7 @@ def test_the_declared_range_is_the_tested_one():
 
 
 def test_a_whole_file_has_no_framing_problem_and_names_its_writer(good):
-    assert rerun_compat.framing_problem(good) is None
+    assert rrd_framing_problem(good) is None
     assert rerun_compat.file_version(good) == rerun_compat.sdk_version()
     assert rerun_compat.version_mismatch(good) is None
 
@@ -49,8 +50,9 @@ def test_a_truncated_file_is_named_truncated(good, tmp_path):
     data = good.read_bytes()
     bad = tmp_path / "cut.rrd"
     bad.write_bytes(data[: len(data) // 2])
-    assert "truncated" in rerun_compat.framing_problem(bad)
-    with pytest.raises(RecordingError, match=r"cut\.rrd: .*truncated or damaged: message \d+ at byte \d+"):
+    assert "truncated" in rrd_framing_problem(bad)
+    with pytest.raises(RecordingError,
+                       match=r"cut\.rrd: damaged: a Rerun recording, but message \d+ at byte \d+.*truncated"):
         open_recordings(bad)
 
 
@@ -60,7 +62,7 @@ def test_zeroed_bytes_in_the_middle_are_named_damaged(good, tmp_path):
     data[mid:mid + 4096] = bytes(4096)
     bad = tmp_path / "zeroed.rrd"
     bad.write_bytes(bytes(data))
-    with pytest.raises(RecordingError, match=r"zeroed\.rrd: not a readable Rerun recording, truncated or"):
+    with pytest.raises(RecordingError, match=r"zeroed\.rrd: damaged"):
         open_recordings(bad)
 
 

@@ -12,10 +12,12 @@ from functools import cache
 from importlib import metadata
 from pathlib import Path
 
+from flightsim.validation import RRD_MAGIC
+
 #: the rerun-sdk minors (0.x) the test suite has passed with, inclusive; keep pyproject.toml's range in step
 TESTED_MINORS = (38, 47)
 #: the first bytes of an .rrd file: this magic, then the writing SDK's version as (major, minor, patch, 0)
-_RRD_MAGIC = b"RRF2"
+_RRD_MAGIC = RRD_MAGIC
 
 
 @cache
@@ -68,47 +70,3 @@ def version_mismatch(path: str | Path) -> str | None:
     return (f"{path}: written by rerun-sdk {'.'.join(map(str, v))}, and this install has "
             f"{sdk_version_text()}; to read it as it was written: "
             f"python3 -m pip install 'rerun-sdk=={v[0]}.{v[1]}.*'")
-
-
-#: an .rrd stream: a 12-byte header (magic, version, options), then messages, each a 16-byte
-#: header (kind and length, little-endian u64) and its payload; kind 0 ends the stream, and its
-#: payload (the manifest) may be followed by a 32-byte trailer that holds ``RRF2FOOT``
-_MSG_END = 0
-_KNOWN_KINDS = (0, 1, 2, 3)
-_TRAILER = 32
-
-
-def framing_problem(path: str | Path) -> str | None:
-    """What is wrong with an ``.rrd`` file's message framing, or None when every message is whole.
-
-    Rerun's own reader skips an incomplete last message with a log line and reads what comes
-    before; a damaged file must be reported as damaged, naming the message, before anything
-    compares its contents. A file that ends on a message boundary without an end marker (a
-    writer that was killed) is whole as far as it goes: None.
-    """
-    import struct
-
-    data = Path(path).read_bytes()
-    off, k, size = 0, 0, len(data)
-    while off < size:
-        if data[off:off + 4] != _RRD_MAGIC or size - off < 12:
-            return f"byte {off}: expected an RRF2 stream header, found {data[off:off + 4]!r}"
-        off += 12
-        while True:
-            if off == size:
-                return None
-            if size - off < 16:
-                return f"message {k} at byte {off}: its header is cut off ({size - off} of 16 bytes)"
-            kind, length = struct.unpack_from("<QQ", data, off)
-            if kind not in _KNOWN_KINDS:
-                return f"message {k} at byte {off}: unknown kind {kind} (damaged)"
-            if off + 16 + length > size:
-                return (f"message {k} at byte {off}: {length} bytes long, past the end of the file "
-                        f"({size} bytes): truncated")
-            off += 16 + length
-            k += 1
-            if kind == _MSG_END:
-                if size - off >= _TRAILER and data[off + 20:off + 28] == b"RRF2FOOT":
-                    off += _TRAILER
-                break
-    return None

@@ -31,6 +31,7 @@ from flightsim.recording.integrity import ENTITY as INTEGRITY
 from flightsim.recording.integrity import verify
 from flightsim.recording.recorder import TIMELINE
 from flightsim.recording.reflyers import UnknownReflyer, reflyer
+from flightsim.validation import check_recording_file
 
 #: properties that hold lists (every other property value is a scalar)
 LIST_PROPERTIES = ("state_names", "output_names", "input_names", "x0", "u0")
@@ -151,11 +152,7 @@ def open_recordings(path: str | Path) -> list[Recording]:
     from rerun.chunk import RrdReader
 
     path = Path(path)
-    if not path.is_file():
-        raise RecordingError(f"{path}: no such recording file")
-    problem = rerun_compat.framing_problem(path)
-    if problem is not None:
-        raise RecordingError(f"{path}: not a readable Rerun recording, truncated or damaged: {problem}")
+    check_recording_file(path, RecordingError)  # there, bounded, Rerun's, whole (or one line)
     with warnings.catch_warnings(record=True) as caught, _rust_stderr() as panicked:
         warnings.simplefilter("always")
         try:
@@ -170,8 +167,8 @@ def open_recordings(path: str | Path) -> list[Recording]:
             other = rerun_compat.version_mismatch(path)
             if other is not None:
                 raise RecordingError(other) from None
-            raise RecordingError(f"{path}: not a readable Rerun recording, truncated or damaged? "
-                                 f"({exc})") from None
+            raise RecordingError(f"{path}: damaged: a Rerun recording its reader cannot read "
+                                 f"({' '.join(str(exc).split())})") from None
         except BaseException as exc:  # the reader's Rust code panicked (pyo3's PanicException)
             if type(exc).__name__ != "PanicException":
                 raise
@@ -182,8 +179,8 @@ def open_recordings(path: str | Path) -> list[Recording]:
     recs = [_read_store(path, chunks, complete) for chunks in streams]
     recs = [r for r in recs if r is not None]
     if not recs and not complete:
-        raise RecordingError(f"{path}: not a readable flightsim recording, truncated or damaged? (no footer, "
-                             "and no flightsim properties in what is there)")
+        raise RecordingError(f"{path}: damaged or cut short: a Rerun recording without its end, and no "
+                             "flightsim properties in what is there")
     if not recs:
         raise RecordingError(f"{path}: a Rerun recording, but not a flightsim one (no flightsim properties)")
     return recs

@@ -26,8 +26,6 @@ recording of such a flight re-flies (``flightsim replay``) through
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from dataclasses import dataclass
@@ -49,10 +47,7 @@ from flightsim.recording.recorder import (
     flight_summary_markdown,
 )
 from flightsim.recording.reflyers import register_reflyer
-from flightsim.validation import read_text
-
-#: the largest CSV flight log read, bytes (a 60 s flight at 120 Hz is 1.5 MB)
-MAX_CSV_BYTES = 512 * 2**20
+from flightsim.validation import did_you_mean, read_csv_table
 
 #: JSBSim property -> (flightsim signal, factor to internal units)
 JSBSIM_SIGNALS = {
@@ -97,47 +92,13 @@ class FlightFile:
 
 
 def read_flight_csv(path: str | Path) -> FlightFile:
-    """Read a ``flightsim simulate --csv`` file or a JSBSim CSV log."""
+    """Read a ``flightsim simulate --csv`` file or a JSBSim CSV log (checked by
+    :func:`flightsim.validation.read_csv_table`: encoding, size, finite numbers, time increasing)."""
     path = Path(path)
-    text = read_text(path, FlightFileError, "CSV", MAX_CSV_BYTES)
-    try:
-        rows = list(csv.reader(io.StringIO(text, newline="")))
-    except csv.Error as exc:
-        raise FlightFileError(f"{path}: not a readable CSV file ({exc})") from None
-    if not rows or not rows[0]:
-        raise FlightFileError(f"{path}: expected a CSV flight log with a header line, found an empty "
-                              "first line")
-    head = [h.strip() for h in rows[0]]
-    kind = {"t [s]": "flightsim", "Time": "jsbsim"}.get(head[0])
-    if kind is None:  # what is there is not shown: the file may be anything (replay --inputs /etc/passwd)
-        raise FlightFileError(f"{path}: expected a flightsim CSV (first column 't [s]') or a JSBSim CSV "
-                              f"log (first column 'Time'), found a first line that is neither "
-                              "(not shown)")
-    if len(rows) < 3:
-        raise FlightFileError(f"{path}: expected a header and at least two rows of data, found "
-                              f"{len(rows) - 1} rows")
-    data = np.empty((len(rows) - 1, len(head)))
-    n = 0
-    for i, r in enumerate(rows[1:], start=2):
-        if not r:
-            continue
-        if len(r) != len(head):
-            raise FlightFileError(f"{path}: line {i}: expected {len(head)} values (one per column), "
-                                  f"found {len(r)}")
-        try:
-            data[n] = [float(v) for v in r]
-        except ValueError:
-            raise FlightFileError(f"{path}: line {i}: expected numbers, found a value that is not "
-                                  "one") from None
-        n += 1
-    data = data[:n]
-    t = data[:, 0]
-    if not np.all(np.isfinite(t)):
-        raise FlightFileError(f"{path}: column {head[0]!r}: expected finite times, found "
-                              f"{t[~np.isfinite(t)][0]!r}")
-    if not np.all(np.diff(t) > 0):
-        raise FlightFileError(f"{path}: time must increase from row to row")
-    return FlightFile(path, kind, t, {h: data[:, i] for i, h in enumerate(head[1:], start=1)})
+    head, data = read_csv_table(path, FlightFileError, {"t [s]": "a flightsim CSV",
+                                                          "Time": "a JSBSim CSV log"})
+    kind = "flightsim" if head[0] == "t [s]" else "jsbsim"
+    return FlightFile(path, kind, data[:, 0], {h: data[:, i] for i, h in enumerate(head[1:], start=1)})
 
 
 def jsbsim_control_columns(control: str, kind: str) -> list[tuple[str, float]]:
@@ -179,12 +140,24 @@ def map_flight_file(ff: FlightFile, params, mapping: dict[str, tuple[str, float]
     """
     ac = params.aircraft
     controls, states = {}, {}
+    source: dict[str, str] = {}  # control -> the column it comes from
     if ff.kind == "flightsim":
+        units = _flightsim_units(params)
         for h, v in ff.columns.items():
-            name = h.rsplit(" [", 1)[0]
+            if h in (mapping or {}):
+                continue
+            name, unit = _name_and_unit(h)
+            if name not in units:
+                hint = did_you_mean(name, units)
+                raise FlightFileError(f"{ff.path}: line 1, column {h!r}: expected a column of {ac.name}'s "
+                                      f"flight log (a signal, a state or a <control>_cmd){hint}, found an "
+                                      "unknown name")
+            if unit != units[name]:
+                raise FlightFileError(f"{ff.path}: line 1, column {h!r}: expected {name} in "
+                                      f"[{units[name]}], found [{unit}]")
             if name.endswith("_cmd") and name[:-4] in ac.controls:
-                controls[name[:-4]] = v
-            elif name in params._yidx or name in params._sidx:
+                controls[name[:-4]], source[name[:-4]] = v, h
+            else:
                 states[name] = v
     else:
         for h, (name, k) in JSBSIM_SIGNALS.items():
@@ -193,13 +166,13 @@ def map_flight_file(ff: FlightFile, params, mapping: dict[str, tuple[str, float]
         for c, ctl in ac.controls.items():
             for h, k in jsbsim_control_columns(c, ctl.kind):
                 if h in ff.columns:
-                    controls[c] = ff.columns[h] * k
+                    controls[c], source[c] = ff.columns[h] * k, h
                     break
     for h, (name, k) in (mapping or {}).items():
         if h not in ff.columns:
             raise FlightFileError(f"--map {h}: no such column in {ff.path}")
         if name in ac.controls:
-            controls[name] = ff.columns[h] * k
+            controls[name], source[name] = ff.columns[h] * k, h
         elif name in params._yidx or name in params._sidx:
             states[name] = ff.columns[h] * k
         else:
@@ -208,7 +181,33 @@ def map_flight_file(ff: FlightFile, params, mapping: dict[str, tuple[str, float]
     if not controls:
         raise FlightFileError(f"{ff.path}: no control columns found for {', '.join(ac.controls)} "
                               "(use --map COLUMN=CONTROL)")
+    for c, v in controls.items():  # inside the limits the command line holds a control to
+        ctl = ac.controls[c]
+        bad = np.flatnonzero((v < ctl.min - 1e-9 * max(1.0, abs(ctl.min)))
+                             | (v > ctl.max + 1e-9 * max(1.0, abs(ctl.max))))
+        if bad.size:
+            i = int(bad[0])
+            f, unit = (math.degrees, " deg") if ctl.kind == "surface" else (float, "")
+            raise FlightFileError(f"{ff.path}: line {i + 2}, column {source[c]!r}: expected {c} within its "
+                                  f"limits [{f(ctl.min):.6g}, {f(ctl.max):.6g}]{unit} ({ac.path}), found "
+                                  f"{f(float(v[i])):.6g}{unit}")
     return controls, states
+
+
+def _name_and_unit(header: str) -> tuple[str, str]:
+    """``"alpha [rad]"`` -> ``("alpha", "rad")`` (no brackets: no unit)."""
+    name, sep, rest = header.rpartition(" [")
+    if not sep or not rest.endswith("]"):
+        return header, ""
+    return name, rest[:-1]
+
+
+def _flightsim_units(params) -> dict[str, str]:
+    """The unit of every column ``flightsim simulate --csv`` writes for this aircraft."""
+    units = {s.name: s.unit for s in params.states}
+    units.update({s.name: s.unit for s in params.outputs})
+    units.update({f"{s.name}_cmd": s.unit for s in params.inputs})
+    return units
 
 
 def _initial_state(params, states: dict[str, np.ndarray], u0: np.ndarray) -> np.ndarray:
