@@ -477,8 +477,9 @@ def read_csv_table(path: str | Path, error: Error, first_columns: Mapping[str, s
                    max_bytes: int = MAX_CSV_BYTES) -> tuple[list[str], np.ndarray]:
     """A CSV file of numbers under one header line, checked: size and encoding
     (:func:`read_text`), a first column among ``first_columns`` (column name -> the kind of file
-    it starts; otherwise the first line is not shown: the file may be anything), unique column names, the same number of
-    values on every line, every value a finite number, and the first column (time) increasing.
+    it starts; otherwise the first line is not shown: the file may be anything), unique column
+    names, the same number of values on every line, every value a finite number, and the first
+    column (time) increasing.
 
     Returns the header's names (stripped) and the values, one row per data line. Every error
     names the file, the line and the column, what was expected and what was found.
