@@ -42,6 +42,9 @@ Entity layout (every time history on the ``time`` timeline, a duration in intege
 ``/recorded/...``
     Time histories read from another source (a CSV or JSBSim log) overlaid on
     a re-flown flight, under the same names as ``/state`` and ``/controls``.
+``/integrity``
+    Static: a CRC-32 of every column sent and of every property, verified when the file is
+    read (:mod:`flightsim.recording.integrity`); the property ``checksums`` counts its records.
 
 Everything but ``/log`` shows at most :data:`DISPLAY_MAX_HZ` samples per second
 of flight (one per bin of time from the start, and the last row), which is
