@@ -29,6 +29,7 @@ from flightsim.recording import RecordingError
 from flightsim.recording import compat as rerun_compat
 from flightsim.recording.integrity import ENTITY as INTEGRITY
 from flightsim.recording.integrity import verify
+from flightsim.recording.process import RecordingProcess
 from flightsim.recording.recorder import TIMELINE
 from flightsim.recording.reflyers import UnknownReflyer, reflyer
 from flightsim.validation import check_recording_file
@@ -220,8 +221,6 @@ def open_recordings_apart(path: str | Path) -> list[Recording]:
     RecordingError
         As :func:`open_recordings`, and ``damaged`` when the reader took its process down.
     """
-    from flightsim.recording.process import RecordingProcess
-
     try:
         proc = RecordingProcess()
     except OSError:  # no second process: read here
