@@ -24,8 +24,11 @@ machine while both run, the flights that end a run (written after it flew them) 
 summary at the end, and, for a command shorter than Rerun's import (``simulate``: under a
 second), the rest of that import.
 
+``--checksums`` times the recordings with and without their per-chunk checksums.
+
 Usage: python tools/bench_recording.py [--quick] [--json] [--repeats N] [--seconds S] [--chunk S]
                                        [--cli] [--cli-repeats N] [--cli-only simulate|fly|main] [--no-flights]
+                                       [--checksums]
 """
 
 from __future__ import annotations
@@ -152,6 +155,43 @@ def measure(seconds: float, repeats: int, chunk_s: float) -> dict:
     return res
 
 
+def measure_checksums(seconds: float, repeats: int) -> dict:
+    """What the per-chunk checksums (:mod:`flightsim.recording.integrity`) cost: the same flown
+    flights recorded to a file with them and with the checksum calls made no-ops, interleaved, s."""
+    import rerun  # noqa: F401  (imported once here, so that no figure below holds it)
+    from flightsim.cli.main import build_parser
+    from flightsim.cli.simulate import simulate_from_args
+    from flightsim.recording import recorder
+    from flightsim.recording.recorder import record_flight_log
+
+    params, go = x15_closed_loop(seconds)
+    flight = go("compiled")
+    log = simulate_from_args(build_parser().parse_args(["simulate", "f86", "--no-trim", "--duration",
+                                                        str(seconds)]))
+    real = (recorder.column_checksum, recorder.Recorder._send_checksums)
+
+    def off(fn):
+        def run():
+            recorder.column_checksum, recorder.Recorder._send_checksums = (lambda *a: 0), (lambda self: None)
+            try:
+                fn()
+            finally:
+                recorder.column_checksum, recorder.Recorder._send_checksums = real
+        return run
+
+    res = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "bench.rrd"
+        for key, fn in (("fly", lambda: record_closed_loop(flight, out)),
+                        ("simulate", lambda: record_flight_log(log, out))):
+            fn()
+            off(fn)()
+            m = medians({"with": fn, "without": off(fn)}, repeats)
+            res[key] = {"with_s": m["with"], "without_s": m["without"],
+                        "overhead_percent": 100.0 * (m["with"] / m["without"] - 1.0)}
+    return res
+
+
 #: whole commands timed by --cli (each run with --no-rrd and with --rrd)
 CLI_COMMANDS = {
     "simulate": ["simulate", "f86", "--no-trim", "--duration", "{seconds}"],
@@ -216,6 +256,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cli-only", action="append", choices=sorted(CLI_COMMANDS), default=None,
                     help="time only this whole command (repeatable): simulate, fly (the F-86 "
                          "scenario, quick) or main (the README's main job)")
+    ap.add_argument("--checksums", action="store_true",
+                    help="also time the recordings with and without their per-chunk checksums")
     ap.add_argument("--no-flights", action="store_true",
                     help="skip the in-process flights (with --cli: whole commands only)")
     a = ap.parse_args(argv)
@@ -225,6 +267,8 @@ def main(argv: list[str] | None = None) -> int:
     chunk = a.chunk or FILE_CHUNK_S
     res = {"seconds": seconds, "repeats": repeats, "chunk_s": chunk,
            "flights": {} if a.no_flights else measure(seconds, repeats, chunk)}
+    if a.checksums:
+        res["checksums"] = measure_checksums(seconds, repeats)
     if a.cli or a.cli_only:
         res["cli"] = measure_cli(seconds, a.cli_repeats or max(3, min(7, repeats // 2)), a.cli_only)
     if a.json:
@@ -241,6 +285,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['overhead_percent']:8.1f}% {st} {r['rrd_bytes'] / 1e6:6.2f}MB")
         print(f"  after: recorded once the flight is over; streamed: recorded from a thread while it flies "
               f"({chunk:g} s chunks), until the file is closed")
+    for k, c in res.get("checksums", {}).items():
+        print(f"  {k} recorded (after the flight) with its checksums {c['with_s']:.4f} s, without "
+              f"{c['without_s']:.4f} s: {c['overhead_percent']:+.1f}% (medians of {repeats} interleaved)")
     for c in res.get("cli", {}).values():
         print(f"  {c['command']} (whole command, medians of {c['runs']}): {c['without_s']:.3f} s without, "
               f"{c['with_s']:.3f} s with a recording ({c['overhead_percent']:+.1f}%; median of the "
