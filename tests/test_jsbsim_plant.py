@@ -8,7 +8,7 @@
   agree to the integrators' difference (JSBSim's Adams-Bashforth 4 against our RK4 at
   the same step). Without it the difference is first order in the step.
 * JSBSim's stock X15 (two edits: a trimmed stabilizer and a thrust throttleable from
-  zero, :func:`flightsim.jsbsim.plant.write_stock_x15`) is trimmed by FGTrim at
+  zero, :func:`flightsim.jsbsim.stock.write_stock_x15`) is trimmed by FGTrim at
   Parashar's speed and dynamic pressure, its controls are mapped from its FCS, and the
   X-15 decoupler designed on our model flies it.
 """
@@ -34,15 +34,11 @@ from flightsim.closedloop.flight import FlightError, fly  # noqa: E402
 from flightsim.closedloop.profiles import Step  # noqa: E402
 from flightsim.core.model import load_aircraft  # noqa: E402
 from flightsim.core.params import Environment, build  # noqa: E402
-from flightsim.jsbsim.plant import (  # noqa: E402
-    JSBSimPlantError,
-    StockTrim,
-    exported_plant,
-    fly_jsbsim,
-    lateral_model,
-    stock_x15_plant,
-    trim_stock_x15,
-)
+from flightsim.jsbsim.plant import JSBSimPlantError, exported_plant  # noqa: E402
+from flightsim.jsbsim.runner import fly_jsbsim  # noqa: E402
+from flightsim.jsbsim.stock import StockTrim, stock_x15_plant  # noqa: E402
+from flightsim.jsbsim.stock_linear import lateral_model  # noqa: E402
+from flightsim.jsbsim.stock_trim import trim_stock_x15  # noqa: E402
 from flightsim.scenario import plant as cli_plant  # noqa: E402
 from flightsim.scenarios.x15_lateral_decoupling import (  # noqa: E402
     BETA_ROOTS,

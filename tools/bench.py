@@ -11,7 +11,7 @@ planet), at one simulation step for both:
 * **closed loop**: an LQI law on the airspeed transducer and the flight-path angle
   (elevator and throttle), a 5 ft/s and 1 deg step, at the autopilot rate: our
   compiled path and our Python-plugin path (:func:`flightsim.closedloop.flight.fly`) against
-  :func:`flightsim.jsbsim.plant.fly_jsbsim` (the law called from Python, a full row of
+  :func:`flightsim.jsbsim.runner.fly_jsbsim` (the law called from Python, a full row of
   properties read through cached nodes every step);
 * **trim and linearization**: our full trim and 12-state linearization
   (``tools/bench_trim.py``'s ``bench_flightsim``) against FGTrim (``do_trim(1)``) and
@@ -124,7 +124,8 @@ def jsbsim_free_flight(seconds: float, repeats: int, dt: float) -> dict:
 def f86_closed_loop(seconds: float, repeats: int, dt: float, rate_hz: float) -> dict:
     """The F-86 LQI flight: our compiled and Python paths, and the JSBSim plant."""
     from flightsim.closedloop.flight import fly
-    from flightsim.jsbsim.plant import exported_plant, fly_jsbsim
+    from flightsim.jsbsim.plant import exported_plant
+    from flightsim.jsbsim.runner import fly_jsbsim
 
     params, tp, ap, cmds = f86_setup(rate_hz)
     plant = exported_plant(params, dt)
@@ -148,7 +149,8 @@ def f86_closed_loop(seconds: float, repeats: int, dt: float, rate_hz: float) -> 
 
 def x15_exported_closed_loop(seconds: float, repeats: int, dt: float, rate_hz: float) -> float:
     """bench_closed_loop's X-15 LQI flight on the exported X-15 through the JSBSim plant, steps/s."""
-    from flightsim.jsbsim.plant import exported_plant, fly_jsbsim
+    from flightsim.jsbsim.plant import exported_plant
+    from flightsim.jsbsim.runner import fly_jsbsim
 
     params, tp, ap, cmds = bench_closed_loop.x15_setup(rate_hz)
     plant = exported_plant(params, dt)

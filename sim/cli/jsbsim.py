@@ -1,7 +1,18 @@
-"""The ``flightsim export-jsbsim`` and ``flightsim crosscheck`` subcommands.
+"""The ``flightsim export-jsbsim`` and ``flightsim crosscheck`` subcommands, and ``jsbsim:NAME``
+aircraft for ``trim`` and ``linearize``.
 
     flightsim export-jsbsim f86 -o out/            # out/f86/f86.xml, out/f86/Engines/...
     flightsim crosscheck f86 [--short] [--json] [--png overlay.png]
+    flightsim trim jsbsim:X15                      # JSBSim's stock X15: FGTrim, then polished
+    flightsim linearize jsbsim:737 --speed-fps 750 --altitude-ft 30000 --states lateral \
+        --inputs aileron,rudder --json > plant.json  # a plant file for ``flightsim design``
+
+A ``jsbsim:NAME`` aircraft is one of the installed jsbsim package's stock models
+(:mod:`flightsim.jsbsim.stock`): trimmed by :func:`flightsim.jsbsim.stock_trim.trim_stock`,
+linearized by :func:`flightsim.jsbsim.stock_linear.linearize_stock`. The condition options
+it takes are the speed (``--speed-fps`` or ``--mach``; the X15 defaults to 6,000 ft/s),
+the altitude (``--altitude-ft``; the X15 defaults to where 6,000 ft/s gives 200 psf) and
+``--gamma-deg``; the others are refused.
 
 ``crosscheck`` prints a table (or JSON), writes the trajectory overlay PNG
 (``crosscheck_<aircraft>.png`` unless ``--png none``) and exits 1 when a check is
@@ -12,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -127,3 +139,126 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+# ------------------------------------------------------------------------------ jsbsim:NAME aircraft
+#: condition options of ``trim``/``linearize`` a stock JSBSim aircraft does not take (steady
+#: straight flight only) -> their argparse destination
+_REFUSED = {"--eas-kt": "eas_kt", "--bank-deg": "bank_deg", "--turn-rate-dps": "turn_rate_dps",
+            "--load-factor": "load_factor", "--fix": "fix", "--with-actuators": "with_actuators",
+            "--thesis-approximations": "thesis_approximations", "--form": "form"}
+
+
+def is_stock(name: str) -> bool:
+    """Whether an aircraft argument names a stock JSBSim model (``jsbsim:NAME``)."""
+    return isinstance(name, str) and name.lower().startswith("jsbsim:")
+
+
+def stock_trim(args):
+    """``(plant, StockTrim)`` for a ``jsbsim:NAME`` aircraft and the command's condition options.
+
+    Raises
+    ------
+    ValueError
+        A :class:`~flightsim.jsbsim.plant.JSBSimPlantError` for a bad name or condition.
+    """
+    # lazy: JSBSim, for a jsbsim: aircraft only
+    from flightsim.jsbsim.plant import JSBSimPlantError
+    from flightsim.jsbsim.stock import parse_name, resolve, stock_plant
+    from flightsim.jsbsim.stock_trim import trim_stock
+
+    for opt, dest in _REFUSED.items():
+        if getattr(args, dest, None) not in (None, False):
+            raise JSBSimPlantError(f"{args.aircraft}: {opt} is not supported for a stock JSBSim aircraft "
+                                   "(steady straight flight: --speed-fps/--mach, --altitude-ft, --gamma-deg)")
+    if getattr(args, "beta_deg", 0.0):
+        raise JSBSimPlantError(f"{args.aircraft}: --beta-deg is not supported for a stock JSBSim aircraft")
+    name = resolve(parse_name(args.aircraft))
+    speed, mach, alt = args.speed_fps, args.mach, args.altitude_ft
+    qbar = None
+    if name == "X15":
+        if speed is None and mach is None:
+            speed = 6000.0
+        if alt is None:
+            qbar = 200.0
+    if speed is None and mach is None:
+        raise JSBSimPlantError(f"{args.aircraft}: give the speed (--speed-fps or --mach)")
+    if alt is None and qbar is None:
+        raise JSBSimPlantError(f"{args.aircraft}: give the altitude (--altitude-ft)")
+    gamma = args.gamma_deg if args.gamma_deg is not None else 0.0
+    plant = stock_plant(name)
+    kw = {"alpha_guess_deg": 15.0} if name == "X15" else {}
+    tp = trim_stock(plant, speed, mach=mach, altitude_ft=alt, qbar_psf=qbar, gamma_deg=gamma, **kw)
+    return plant, tp
+
+
+def print_stock_trim(plant, tp) -> None:
+    """The trim report of ``flightsim trim``, for a stock JSBSim aircraft."""
+    f = tp.flight
+    print(f"{plant.params.aircraft.name} trim (JSBSim, {plant.meta['model']}): V {f['V']:.6g} ft/s, "
+          f"altitude {f['altitude_ft']:.6g} ft, gamma {f['gamma_deg']:.6g} deg, turn rate 0 deg/s")
+    print(f"  alpha {f['alpha_deg']:.6g} deg, beta {f['beta_deg']:.6g} deg, phi {f['phi_deg']:.6g} deg, "
+          f"theta {f['theta_deg']:.6g} deg")
+    print("  p, q, r 0, 0, 0 rad/s")
+    _, u0, _ = plant.start(tp)
+    for s, v in zip(plant.params.inputs, u0, strict=True):
+        shown = f"{math.degrees(v):.6g} deg" if s.unit == "rad" else f"{v:.6g}"
+        print(f"  {s.name:10s} {shown}")
+    print(f"  {'pitch trim':10s} {f['pitch_trim']:.6g} (fcs/pitch-trim-cmd-norm)")
+    for k, key in (("qbar", "qbar_psf"), ("mach", "mach"), ("thrust", "thrust_lbf")):
+        print(f"  {k:10s} {f[key]:.6g}")
+    print(f"  largest acceleration residual {f['residual']:.3g}; solved for alpha, phi, pitch trim, "
+          f"throttle, aileron, rudder by FGTrim (left {f['fgtrim_residual']:.3g}) and "
+          f"{f['polish_iterations']} Newton iterations")
+
+
+def cmd_stock_trim(args) -> int:
+    """``flightsim trim jsbsim:NAME``."""
+    plant, tp = stock_trim(args)
+    if args.json:
+        print(json.dumps({"aircraft": args.aircraft, "plant": plant.to_dict(), **tp.to_dict()}, indent=2))
+    else:
+        print_stock_trim(plant, tp)
+    return 0
+
+
+def cmd_stock_linearize(args) -> int:
+    """``flightsim linearize jsbsim:NAME``: central differences through JSBSim's property tree."""
+    # lazy: JSBSim, for a jsbsim: aircraft only
+    from flightsim.jsbsim.stock_linear import linearize_stock
+
+    plant, tp = stock_trim(args)
+
+    def names(text):
+        return None if text is None else [s.strip() for s in text.split(",") if s.strip()]
+
+    states = args.states if "," not in args.states else names(args.states)
+    lm = linearize_stock(plant, tp, states=states, inputs=names(args.inputs), outputs=names(args.outputs),
+                         axes=args.axes)
+    if args.json:
+        d = lm.to_dict()
+        d["aircraft"] = args.aircraft
+        d["difference_steps"] = lm.steps
+        print(json.dumps(d, indent=2, default=float))
+        return 0
+    print_stock_trim(plant, tp)
+    # lazy: numpy print options only
+    import numpy as np
+
+    with np.printoptions(precision=6, suppress=False, linewidth=160):
+        print(f"linear model ({lm.axes} axes; JSBSim, central differences)")
+        print(f"  states  {lm.states}")
+        print(f"  inputs  {lm.inputs}")
+        print(f"  outputs {lm.outputs}")
+        for name in ("A", "B", "C", "D"):
+            print(f"{name} =\n{getattr(lm, name)}")
+    print("difference steps (chosen per column, error estimate):")
+    for k, v in lm.steps.items():
+        print(f"  {k:10s} step {v['step']:.3g}  error {v['error']:.2g}")
+    print("modes:")
+    for m in lm.modes():
+        extra = (f"period {m.period_s:.4g} s (2pi/wn {m.natural_period_s:.4g} s)" if m.oscillatory
+                 else (f"time constant {m.time_constant_s:.4g} s" if m.time_constant_s else ""))
+        print(f"  {m.name:22s} {m.eigenvalue.real:+.5g} {m.eigenvalue.imag:+.5g}j  wn {m.wn:.4g} "
+              f"rad/s  zeta {m.zeta:.4g}  {extra}")
+    return 0

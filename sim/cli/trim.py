@@ -19,10 +19,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from flightsim.cli import jsbsim as jsbsim_cli
 
 
 def _add_condition(p: argparse.ArgumentParser) -> None:
-    p.add_argument("aircraft", help="aircraft name (see 'flightsim aircraft list') or file")
+    p.add_argument("aircraft", help="aircraft name (see 'flightsim aircraft list'), file, or jsbsim:NAME "
+                                    "(one of JSBSim's stock models: X15, 737, ...)")
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--speed-fps", type=float, help="true airspeed, ft/s (default: the "
                        "aircraft's [reference] speed)")
@@ -184,6 +186,8 @@ def _cmd_trim(args) -> int:
     args.command_name = "trim"
 
     def go(a):
+        if jsbsim_cli.is_stock(a.aircraft):  # a stock JSBSim model (jsbsim:NAME)
+            return jsbsim_cli.cmd_stock_trim(a)
         tp = _trim(a)
         if a.json:
             print(json.dumps(tp.to_dict(), indent=2, default=_json_default))
@@ -207,6 +211,8 @@ def _cmd_linearize(args) -> int:
         # lazy: python-control, for linearize only
         from flightsim.analysis.linearize import STATE_SETS, linearize
 
+        if jsbsim_cli.is_stock(a.aircraft):  # a stock JSBSim model (jsbsim:NAME)
+            return jsbsim_cli.cmd_stock_linearize(a)
         if a.form:
             a.states = a.form
             a.inputs = a.inputs or {"darcy": "throttle,elevator", "parashar": "aileron,rudder"}[a.form]

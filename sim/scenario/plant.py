@@ -7,7 +7,7 @@ autopilot, command profiles, duration, step, keywords) that returns a
 :class:`~flightsim.closedloop.flight.Flight`:
 
 * ``nonlinear`` (the default): :func:`flightsim.closedloop.flight.fly`, our equations of motion;
-* ``jsbsim``: :func:`flightsim.jsbsim.plant.fly_jsbsim`, the aircraft exported to
+* ``jsbsim``: :func:`flightsim.jsbsim.runner.fly_jsbsim`, the aircraft exported to
   JSBSim (flat planet, its highest-order integrators, each command one JSBSim
   frame late).
 
@@ -74,7 +74,7 @@ def select_plant(args: argparse.Namespace) -> Callable:
         return fly
     if name == "jsbsim":
         # lazy: JSBSim, for the plant chosen only
-        from flightsim.jsbsim.plant import fly_jsbsim
+        from flightsim.jsbsim.runner import fly_jsbsim
 
         return fly_jsbsim
     raise PlantChoiceError(f"--plant {name!r}: expected one of {', '.join(PLANTS)}")
