@@ -21,6 +21,7 @@ same plant.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import shutil
@@ -88,6 +89,10 @@ class StockTrim:
     tanks : dict
         Contents of every propellant tank at the trim, lb (a flight burns fuel; each
         start refills them).
+    disturbance : dict
+        What a start adds after restarting at the trim (:meth:`disturbed`): offsets of
+        ``beta``, ``phi`` (rad), ``p``, ``r`` (body, rad/s), a constant wind ``wind_ned``
+        (ft/s) and ``fuel_lb`` added to the tanks (spread by their contents).
     """
 
     request: dict
@@ -97,6 +102,14 @@ class StockTrim:
     flight: dict
     plant_id: int = 0
     tanks: dict = field(default_factory=dict)
+    disturbance: dict = field(default_factory=dict)
+
+    def disturbed(self, **disturbance) -> StockTrim:
+        """This trim with a disturbance applied at each start (see :attr:`disturbance`)."""
+        bad = [k for k in disturbance if k not in DISTURBANCES]
+        if bad:
+            raise JSBSimPlantError(f"disturbance {bad}: expected some of {', '.join(DISTURBANCES)}")
+        return dataclasses.replace(self, disturbance=dict(disturbance))
 
     def to_dict(self) -> dict:
         """Plain data."""
@@ -113,6 +126,54 @@ def settle(fdm, runs: int = 6) -> None:
             fdm.run()
     finally:
         fdm.resume_integration()
+
+
+#: what a :class:`StockTrim` disturbance may hold
+DISTURBANCES = ("beta", "phi", "p", "r", "wind_ned", "fuel_lb")
+_WIND = ("atmosphere/wind-north-fps", "atmosphere/wind-east-fps", "atmosphere/wind-down-fps")
+
+
+def read_state(fdm) -> dict:
+    """The motion of a loaded model as V, alpha, beta, p, q, r (body), phi, theta, psi and position."""
+    return {"V": fdm["velocities/vt-fps"], "alpha": fdm["aero/alpha-rad"], "beta": fdm["aero/beta-rad"],
+            "p": fdm["velocities/p-rad_sec"], "q": fdm["velocities/q-rad_sec"],
+            "r": fdm["velocities/r-rad_sec"], "phi": fdm["attitude/phi-rad"],
+            "theta": fdm["attitude/theta-rad"], "psi": fdm["attitude/psi-rad"],
+            "pos": (fdm["position/lat-geod-rad"], fdm["position/long-gc-rad"], fdm["position/h-sl-ft"])}
+
+
+def write_state(fdm, x: dict) -> None:
+    """Write a state of :func:`read_state`'s form as initial conditions: Euler angles first, then
+    the body velocities (from V, alpha, beta) and body rates, which JSBSim then keeps as given."""
+    V, a, b = x["V"], x["alpha"], x["beta"]
+    fdm["ic/lat-geod-rad"], fdm["ic/long-gc-rad"], fdm["ic/h-sl-ft"] = x["pos"]
+    fdm["ic/phi-rad"], fdm["ic/theta-rad"], fdm["ic/psi-true-rad"] = x["phi"], x["theta"], x["psi"]
+    fdm["ic/u-fps"] = V * math.cos(a) * math.cos(b)
+    fdm["ic/v-fps"] = V * math.sin(b)
+    fdm["ic/w-fps"] = V * math.sin(a) * math.cos(b)
+    fdm["ic/p-rad_sec"], fdm["ic/q-rad_sec"], fdm["ic/r-rad_sec"] = x["p"], x["q"], x["r"]
+
+
+def _disturb(plant: JSBSimPlant, d: dict) -> None:
+    """Apply a :class:`StockTrim` disturbance to a plant just restarted at its trim."""
+    f = plant.fdm
+    x = read_state(f)
+    for k in ("beta", "phi", "p", "r"):
+        x[k] += float(d.get(k, 0.0))
+    fuel = float(d.get("fuel_lb", 0.0))
+    if fuel:
+        tanks = tank_properties(f)
+        total = sum(f[t] for t in tanks)
+        if total <= 0.0 or total + fuel < 0.0:
+            raise JSBSimPlantError(f"fuel_lb {fuel:g}: the tanks hold {total:g} lb")
+        for t in tanks:
+            f[t] = f[t] * (1.0 + fuel / total)
+    for p, w in zip(_WIND, d.get("wind_ned", (0.0, 0.0, 0.0)), strict=True):
+        f[p] = float(w)
+    write_state(f, x)
+    f.run_ic()
+    steady(f)
+    f.run_ic()
 
 
 def tank_properties(fdm) -> list[str]:
@@ -152,6 +213,8 @@ def start_stock(plant: JSBSimPlant, trim_point) -> tuple[np.ndarray, np.ndarray,
         f[c] = v
     for c, v in trim_point.tanks.items():
         f[c] = v
+    for w in _WIND:
+        f[w] = 0.0
     f.run_ic()
     if plant.meta.get("engines"):
         f["propulsion/set-running"] = -1
@@ -162,10 +225,12 @@ def start_stock(plant: JSBSimPlant, trim_point) -> tuple[np.ndarray, np.ndarray,
     if np.max(np.abs(acc - want)) > 1e-6 * max(1.0, np.max(np.abs(want))):
         raise JSBSimPlantError(f"the stock aircraft did not restart at its trim: accelerations {acc} "
                                f"against {want}")
+    if trim_point.disturbance:
+        _disturb(plant, trim_point.disturbance)
     raw = np.array([plant.read()])
     params = plant.params
     u0 = np.array([plant.effector(raw, c)[0] for c in params.input_names])
-    cmd = {ch.command: float(f[ch.command]) for ch in plant.channels.values()}
+    cmd = {c: float(f[c]) for ch in plant.channels.values() for c in (ch.command, *ch.others)}
     return None, u0, cmd
 
 

@@ -26,7 +26,7 @@ import control as ct
 import numpy as np
 from flightsim.analysis.linearize import LinearModel
 from flightsim.jsbsim.plant import JSBSimPlant, JSBSimPlantError
-from flightsim.jsbsim.stock import steady
+from flightsim.jsbsim.stock import steady, write_state
 
 #: states a stock linearization can have (p, r in the axes asked)
 STATES = ("V", "alpha", "beta", "p", "q", "r", "phi", "theta")
@@ -74,10 +74,7 @@ class _Model:
         else:
             p, r = x["p"], x["r"]
         u, v, w = V * ca * math.cos(b), V * math.sin(b), V * sa * math.cos(b)
-        f["ic/lat-geod-rad"], f["ic/long-gc-rad"], f["ic/h-sl-ft"] = self.pos
-        f["ic/phi-rad"], f["ic/theta-rad"], f["ic/psi-true-rad"] = x["phi"], x["theta"], self.psi
-        f["ic/u-fps"], f["ic/v-fps"], f["ic/w-fps"] = u, v, w
-        f["ic/p-rad_sec"], f["ic/q-rad_sec"], f["ic/r-rad_sec"] = p, x["q"], r
+        write_state(f, {**x, "p": p, "r": r, "psi": self.psi, "pos": self.pos})
         for c, val in self.cmd0.items():
             f[c] = val
         for name, d in (du or {}).items():
