@@ -130,6 +130,7 @@ def settle(fdm, runs: int = 6) -> None:
 
 #: what a :class:`StockTrim` disturbance may hold
 DISTURBANCES = ("beta", "phi", "p", "r", "wind_ned", "fuel_lb")
+#: the wind (``run_ic()`` resets it to the initial condition's, calm here: it is written after)
 _WIND = ("atmosphere/wind-north-fps", "atmosphere/wind-east-fps", "atmosphere/wind-down-fps")
 
 
@@ -168,12 +169,12 @@ def _disturb(plant: JSBSimPlant, d: dict) -> None:
             raise JSBSimPlantError(f"fuel_lb {fuel:g}: the tanks hold {total:g} lb")
         for t in tanks:
             f[t] = f[t] * (1.0 + fuel / total)
-    for p, w in zip(_WIND, d.get("wind_ned", (0.0, 0.0, 0.0)), strict=True):
-        f[p] = float(w)
     write_state(f, x)
     f.run_ic()
     steady(f)
     f.run_ic()
+    for p, w in zip(_WIND, d.get("wind_ned", (0.0, 0.0, 0.0)), strict=True):
+        f[p] = float(w)  # felt from the first frame on (the aircraft starts at its motion over ground)
 
 
 def tank_properties(fdm) -> list[str]:
@@ -213,9 +214,9 @@ def start_stock(plant: JSBSimPlant, trim_point) -> tuple[np.ndarray, np.ndarray,
         f[c] = v
     for c, v in trim_point.tanks.items():
         f[c] = v
+    f.run_ic()
     for w in _WIND:
         f[w] = 0.0
-    f.run_ic()
     if plant.meta.get("engines"):
         f["propulsion/set-running"] = -1
     steady(f)
