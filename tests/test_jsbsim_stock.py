@@ -162,6 +162,16 @@ def test_linearize_json_is_a_plant_file_design_takes(tmp_path):
 
 
 # ------------------------------------------------------------------------------ dispersions
+def test_clopper_pearson_matches_the_campaign_reports():
+    from flightsim.campaign.report import clopper_pearson as reference
+    from flightsim.jsbsim.dispersed import clopper_pearson
+
+    for k, n in ((0, 10), (3, 10), (10, 10), (21, 40)):
+        assert clopper_pearson(k, n) == pytest.approx(reference(k, n), abs=1e-15)
+    # Clopper & Pearson's exact interval for 0 of 10: the upper bound 1 - 0.025^(1/10)
+    assert clopper_pearson(0, 10)[1] == pytest.approx(1 - 0.025 ** 0.1, rel=1e-12)
+
+
 def test_delayed_autopilot_returns_its_output_k_periods_late():
     from flightsim.autopilots.base import LinearAutopilot
 

@@ -16,7 +16,8 @@ dispersions a stock JSBSim model can be given from outside its files:
 
 Each sample draws from ``numpy.random.default_rng([seed, k])``: sample k is the same
 whatever the number of samples. The pass probability has its Clopper-Pearson interval
-(:func:`flightsim.campaign.report.clopper_pearson`).
+(:func:`clopper_pearson`, the campaign report's formula: ``flightsim.campaign`` sits on this
+floor and imports the scenario floor, which imports this one, so it is not imported here).
 """
 
 from __future__ import annotations
@@ -25,11 +26,19 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import scipy.stats
 from flightsim.autopilots.base import Autopilot
-from flightsim.campaign.report import clopper_pearson
 from flightsim.jsbsim.plant import JSBSimPlant, JSBSimPlantError
 from flightsim.jsbsim.runner import fly_jsbsim
 from flightsim.jsbsim.stock import StockTrim, tank_properties
+
+
+def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Exact two-sided interval of a binomial proportion ``k / n``."""
+    a = 1.0 - confidence
+    lo = 0.0 if k == 0 else float(scipy.stats.beta.ppf(a / 2, k, n - k + 1))
+    hi = 1.0 if k == n else float(scipy.stats.beta.ppf(1 - a / 2, k + 1, n - k))
+    return lo, hi
 
 
 class DelayedAutopilot(Autopilot):
