@@ -26,10 +26,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from flightsim.cli import jsbsim as jsbsim_cli
 
 
 def _add_condition(p: argparse.ArgumentParser) -> None:
-    p.add_argument("aircraft", help="aircraft name (see 'flightsim aircraft list') or file")
+    p.add_argument("aircraft", help="aircraft name (see 'flightsim aircraft list'), file, or jsbsim:NAME "
+                                    "(one of JSBSim's stock models: X15, 737, ...)")
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--speed-fps", type=float, help="true airspeed, ft/s (default: the "
                        "aircraft's [reference] speed)")
@@ -218,10 +220,21 @@ def _print_trim(tp) -> None:
           f"{', '.join(tp.free)} in {tp.iterations} iterations")
 
 
+def _no_planet_for_stock(args) -> None:
+    """Planet options have no effect on a ``jsbsim:NAME`` model (JSBSim flies its own Earth)."""
+    for opt in ("planet", "latitude_deg", "longitude_deg", "heading_deg"):
+        if getattr(args, opt, None) is not None:
+            raise _BadInput(f"--{opt.replace('_', '-')}: has no effect on {args.aircraft} (a stock "
+                            f"JSBSim model flies on JSBSim's own Earth)")
+
+
 def _cmd_trim(args) -> int:
     args.command_name = "trim"
 
     def go(a):
+        if jsbsim_cli.is_stock(a.aircraft):  # a stock JSBSim model (jsbsim:NAME)
+            _no_planet_for_stock(a)
+            return jsbsim_cli.cmd_stock_trim(a)
         tp = _trim(a)
         if a.json:
             print(json.dumps(tp.to_dict(), indent=2, default=_json_default))
@@ -245,6 +258,9 @@ def _cmd_linearize(args) -> int:
         # lazy: python-control, for linearize only
         from flightsim.analysis.linearize import STATE_SETS, linearize
 
+        if jsbsim_cli.is_stock(a.aircraft):  # a stock JSBSim model (jsbsim:NAME)
+            _no_planet_for_stock(a)
+            return jsbsim_cli.cmd_stock_linearize(a)
         planet, _ = planet_choice(a)
         if planet != "flat" and (a.form or a.thesis_approximations):
             flag = "--form" if a.form else "--thesis-approximations"
