@@ -17,23 +17,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from flightsim.analysis.identify import (
+from flightsim.analysis.aircraft_writer import apply_identification, dumps_aircraft
+from flightsim.analysis.identify import identify, linear_model, nondimensional
+from flightsim.analysis.linear_source import (
     FlightPoint,
     IdentificationError,
     LinearSource,
     MassGeometry,
-    apply_identification,
-    dumps_aircraft,
-    identify,
-    level_trim_constants,
-    linear_model,
-    local_longitudinal_terms,
-    main,
-    nondimensional,
     source_from_plant,
 )
 from flightsim.analysis.linearize import linearize
 from flightsim.analysis.trim import FlightCondition, trim
+from flightsim.analysis.trim_constants import level_trim_constants, local_longitudinal_terms
+from flightsim.cli.main import main as cli_main
 from flightsim.core.model import aircraft_dir, aircraft_from_dict, load_aircraft
 from flightsim.daveml.parse import load_daveml
 
@@ -383,10 +379,11 @@ def test_afti_longitudinal_terms_are_nasas_f16_at_the_trim(afti):
 
 def test_afti_regeneration_command_is_idempotent(tmp_path, capsys):
     out = tmp_path / "afti.toml"
-    rc = main([str(PLANTS_DIR / "afti_f16_hess.toml"), "--aircraft", str(aircraft_dir() / "afti_f16.toml"),
-               "--mach", "0.9", "--altitude-ft", "20000", "--axes", "stability", "--moments",
-               "primed", "--map", "delta_a=aileron,delta_r=rudder", "--default-unit", "deg",
-               "--out", str(out)])
+    rc = cli_main(["identify", str(PLANTS_DIR / "afti_f16_hess.toml"),
+                   "--aircraft", str(aircraft_dir() / "afti_f16.toml"),
+                   "--mach", "0.9", "--altitude-ft", "20000", "--axes", "stability", "--moments",
+                   "primed", "--map", "delta_a=aileron,delta_r=rudder", "--default-unit", "deg",
+                   "--out", str(out)])
     assert rc == 0
     assert out.read_text() == (aircraft_dir() / "afti_f16.toml").read_text()
     text = capsys.readouterr().out
@@ -394,7 +391,8 @@ def test_afti_regeneration_command_is_idempotent(tmp_path, capsys):
 
 
 def test_identify_command_bad_input_exits_2(capsys):
-    rc = main([str(PLANTS_DIR / "afti_f16_hess.toml"), "--aircraft", "afti_f16", "--mach", "0.9",
+    rc = cli_main(["identify", str(PLANTS_DIR / "afti_f16_hess.toml"), "--aircraft", "afti_f16",
+                   "--mach", "0.9",
                "--altitude-ft", "20000", "--map", "delta_q=aileron"])
     assert rc == 2
     err = capsys.readouterr().err

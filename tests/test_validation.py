@@ -237,7 +237,7 @@ def _plant(tmp_path, edit, suffix=".toml", raw=None) -> Path:
     edit(d)
     p.write_text(json.dumps(d))
     if suffix == ".toml":
-        from flightsim.analysis.identify import dumps_aircraft  # a TOML writer for plain data
+        from flightsim.analysis.aircraft_writer import dumps_aircraft  # a TOML writer for plain data
 
         p.write_text(dumps_aircraft(d, header="mutated plant"))
     return p
@@ -325,7 +325,7 @@ def test_daveml_through_the_aircraft_loader(tmp_path, capsys):
     (tmp_path / "nesc").mkdir()
     for f in ("F16_prop.dml",):
         (tmp_path / "nesc" / f).write_bytes((aircraft_dir() / "nesc" / f).read_bytes())
-    from flightsim.analysis.identify import dumps_aircraft
+    from flightsim.analysis.aircraft_writer import dumps_aircraft
 
     ac = tmp_path / "deep.toml"
     ac.write_text(dumps_aircraft(d, header="deep MathML"))

@@ -40,7 +40,7 @@ def one_blas_thread() -> None:
 
 #: modules that add subcommands through ``register(subparsers)``, if present
 _PLUGGED = ("flightsim.cli.trim", "flightsim.cli.jsbsim", "flightsim.cli.fly", "flightsim.cli.nesc",
-            "flightsim.cli.replay", "flightsim.cli.autopilots", "flightsim.analysis.identify",
+            "flightsim.cli.replay", "flightsim.cli.autopilots", "flightsim.cli.identify",
             "flightsim.cli.campaign")
 #: design methods: (subcommand, module with add_arguments(parser) and run(plant, args))
 _DESIGNS = (
