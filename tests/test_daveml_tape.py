@@ -307,9 +307,9 @@ def test_bad_requests_are_refused(synth):
 def test_f16_control_law_tapes_equal_the_evaluator(law):
     """The SAS/autopilot law and the circle navigator (piecewise switches, gains, atan2) as tapes:
     the NESC F-16 cases fly them."""
-    from flightsim.nesc import cases as nesc
+    from flightsim.nesc.f16 import F16Model
 
-    fast, slow = nesc.F16Model(law, tapes=True), nesc.F16Model(law, tapes=False)
+    fast, slow = F16Model(law, tapes=True), F16Model(law, tapes=False)
     tape_fn = "Tape.evaluator.<locals>.f"
     assert fast._ctrl.__qualname__ == tape_fn and slow._ctrl.__qualname__ != tape_fn
     rng = np.random.default_rng(7)

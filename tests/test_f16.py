@@ -1,6 +1,6 @@
 """The NESC F-16 as a native aircraft: aircraft/f16.toml's DAVE-ML models on the compiled kernel.
 
-Checked against the package's own flight path (flightsim.nesc.cases.F16Model: the same DAVE-ML files
+Checked against the package's own flight path (flightsim.nesc.f16.F16Model: the same DAVE-ML files
 evaluated in Python, forces through the kernel's external-force slot): forces and moments at
 random states, the trim of NESC case 11, then the linear model, a nonlinear flight against it,
 the compiled speed, an autopilot flown with flightsim.closedloop.flight.fly, the command line, and the
@@ -38,7 +38,8 @@ from flightsim.core.model import (
 from flightsim.core.params import Environment, build, evaluate
 from flightsim.core.simulate import simulate
 from flightsim.core.state import make_geodetic_state, make_state
-from flightsim.nesc import cases as nesc
+from flightsim.nesc.cases import load_cases
+from flightsim.nesc.f16 import F16Model, trim_f16
 
 DEG = math.pi / 180.0
 
@@ -50,7 +51,7 @@ def f16():
 
 @pytest.fixture(scope="module")
 def case11():
-    return nesc.load_cases()["11"].initial
+    return load_cases()["11"].initial
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +62,7 @@ def tp(f16, case11):
 # ------------------------------------------------------------------------------ the file
 def test_f16_is_shipped_with_the_nesc_mass_properties_and_geometry(f16):
     assert "f16" in list_aircraft()
-    ref = nesc.F16Model().aircraft  # F16_inertia.dml at 25 % MAC, F16_aero.dml's geometry
+    ref = F16Model().aircraft  # F16_inertia.dml at 25 % MAC, F16_aero.dml's geometry
     assert f16.mass == pytest.approx(ref.mass, rel=1e-15)
     np.testing.assert_allclose(f16.inertia, ref.inertia, rtol=1e-15)
     np.testing.assert_allclose(f16.cg - f16.aero_ref, ref.cg - ref.aero_ref, rtol=1e-14)
@@ -83,7 +84,7 @@ def test_kernel_forces_equal_the_nesc_f16_model(f16, planet):
     tables' ends too), against F16Model's evaluation of the same files."""
     env = Environment(planet=planet, wind_ned_ft_s=(20.0, -15.0, 3.0))
     p = build(f16, env)
-    model = nesc.F16Model()
+    model = F16Model()
     pe = build(model.aircraft, env)
     rng = np.random.default_rng(11 if planet == "flat" else 12)
     worst = 0.0
@@ -137,10 +138,10 @@ def test_trim_at_case_11_equals_nesc_trim_f16_on_the_flat_earth(tp, case11):
     ours alpha, theta, phi and the four effectors. Both converge to residuals ~1e-14 ft/s^2;
     the w equation's sensitivity (Z_alpha ~ 600 ft/s^2/rad) makes 1e-8 a loose bound."""
     assert tp.max_acceleration_residual < 1e-10
-    model = nesc.F16Model("control")
+    model = F16Model("control")
     ic = dataclasses.replace(case11, latitude_deg=0.0, longitude_deg=0.0)
     pe = build(model.aircraft, Environment())
-    tr = nesc.trim_f16(model, pe, ic)
+    tr = trim_f16(model, pe, ic)
     alpha_nesc = evaluate(0.0, tr["x0"], np.zeros(4), pe)[1][dyn.Y_ALPHA]
     assert tp.output("alpha") == pytest.approx(alpha_nesc, rel=1e-8)
     assert tp.controls["elevator"] / DEG == pytest.approx(tr["elevator_deg"], rel=1e-8)
@@ -155,7 +156,7 @@ def test_trim_matches_the_wgs84_trim_with_the_effective_gravity(f16, case11):
     """On the rotating ellipsoid the lift must balance gravity (with the centrifugal part of the
     Earth's rotation), less the centripetal acceleration of flight along the curved Earth and
     the vertical Coriolis (Eotvos) term: a flat-Earth trim at that effective gravity agrees with
-    nesc.trim_f16 on WGS-84 to the remaining effects, chiefly the transport rate (the
+    trim_f16 on WGS-84 to the remaining effects, chiefly the transport rate (the
     body turns at V/R = 2.7e-5 rad/s to stay level), whose pitch damping shifts elevator and
     alpha by ~5e-5 relative. Without the correction they differ by 0.6 % in alpha."""
     pl = get_planet("wgs84")
@@ -167,9 +168,9 @@ def test_trim_matches_the_wgs84_trim_with_the_effective_gravity(f16, case11):
     centripetal = ve ** 2 / (rn + h) + vn ** 2 / (rm + h)
     g_eff = g_d - centripetal - 2.0 * pl.rotation_rate_rad_s * math.cos(lat) * ve
     ours = trim(build(f16, Environment(g_ft_s2=g_eff)), speed_ft_s=math.hypot(vn, ve), altitude_ft=h)
-    model = nesc.F16Model("control")
+    model = F16Model("control")
     pe = build(model.aircraft, Environment(planet="wgs84"))
-    tr = nesc.trim_f16(model, pe, case11)
+    tr = trim_f16(model, pe, case11)
     alpha_nesc = evaluate(0.0, tr["x0"], np.zeros(4), pe)[1][dyn.Y_ALPHA]
     assert ours.output("alpha") == pytest.approx(alpha_nesc, rel=2e-4)
     assert ours.controls["elevator"] / DEG == pytest.approx(tr["elevator_deg"], rel=2e-4)

@@ -14,7 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from flightsim.core.earth import PLANETS, dcm_ecef_to_ned, gravitation_ecef
-from flightsim.nesc import cases as nesc
+from flightsim.nesc.cases import CASE_IDS, NescError, load_cases
+from flightsim.nesc.comparison import _read_table, compare, load_reference, plot_overlay
+from flightsim.nesc.f16 import F16Model, trim_f16
+from flightsim.nesc.flights import NESC_COLUMNS, Trajectory, _environment, fly_case, write_csv
+from flightsim.nesc.vehicles import kernel_vehicle
 
 REF = Path(__file__).parent / "data" / "nesc" / "reference"
 D = math.pi / 180
@@ -24,13 +28,13 @@ F16_SHARED = ("11", "13.1", "13.3")
 
 @pytest.fixture(scope="module")
 def cases():
-    return nesc.load_cases()
+    return load_cases()
 
 
 @pytest.fixture(scope="module")
 def flown(cases):
     """Kernel cases, flown once per module."""
-    return {c: nesc.fly_case(c, cases=cases) for c in ("01", "02", "03", "04", "05", "06", "07",
+    return {c: fly_case(c, cases=cases) for c in ("01", "02", "03", "04", "05", "06", "07",
                                                        "08", "09", "10")}
 
 
@@ -74,7 +78,7 @@ def _jacobi(traj, planet):
 # --- the case file -----------------------------------------------------------------------------
 
 def test_case_file_defines_every_case_with_the_earth_modules_planets(cases):
-    assert tuple(cases) == nesc.CASE_IDS
+    assert tuple(cases) == CASE_IDS
     shared = {c for c, d in cases.items() if d.shared}
     assert shared == set(KERNEL_SHARED + F16_SHARED)
     for d in cases.values():
@@ -87,8 +91,8 @@ def test_case_file_defines_every_case_with_the_earth_modules_planets(cases):
     assert cases["13.3"].initial == cases["11"].initial
     assert cases["03"].vehicle_data["Cmq"] == -1.0 and cases["02"].vehicle_data["Cmq"] == 0.0
     for bad in ("12", "14", "99"):
-        with pytest.raises(nesc.NescError):
-            nesc.fly_case(bad, cases=cases)
+        with pytest.raises(NescError):
+            fly_case(bad, cases=cases)
 
 
 def test_case_file_errors_name_the_entry(tmp_path):
@@ -96,22 +100,22 @@ def test_case_file_errors_name_the_entry(tmp_path):
     p.write_text('[planets.p]\nradius_ft = 1.0\nGM_ft3_s2 = 1.0\nrotation_rate_rad_s = 0.0\n'
                  '[vehicles.v]\n[cases."01"]\ntitle = "t"\nplanet = "q"\nvehicle = "v"\n'
                  'duration_s = 1.0\nreference = "shared"\n')
-    with pytest.raises(nesc.NescError, match=r"cases\.01\.planet 'q'"):
-        nesc.load_cases(p)
-    with pytest.raises(nesc.NescError, match="cannot read"):
-        nesc.load_cases(tmp_path / "missing.toml")
+    with pytest.raises(NescError, match=r"cases\.01\.planet 'q'"):
+        load_cases(p)
+    with pytest.raises(NescError, match="cannot read"):
+        load_cases(tmp_path / "missing.toml")
 
 
 def test_vehicles_come_from_the_daveml_models(cases):
-    ball = nesc.kernel_vehicle("06", cases)
+    ball = kernel_vehicle("06", cases)
     assert ball.mass == 1.0 and ball.S == pytest.approx(0.1963495) and ball.aero_axes == "wind"
     assert ball.terms["CD"]["const"] == 0.1
-    assert nesc.kernel_vehicle("01", cases).terms["CD"]["const"] == 0.0
-    brick = nesc.kernel_vehicle("03", cases)
+    assert kernel_vehicle("01", cases).terms["CD"]["const"] == 0.0
+    brick = kernel_vehicle("03", cases)
     assert brick.inertia[0, 0] == pytest.approx(0.001894220) and brick.b == pytest.approx(0.33333)
     assert brick.terms["Cm"] == {"q_hat": -1.0}
-    assert nesc.kernel_vehicle("02", cases).terms["Cl"] == {"p_hat": 0.0}
-    f16 = nesc.F16Model()
+    assert kernel_vehicle("02", cases).terms["Cl"] == {"p_hat": 0.0}
+    f16 = F16Model()
     # NESC F-16 (Stevens & Lewis): 20,500 lbm, Jxz 982 slug ft^2, CG 1.132 ft ahead of the MRC
     assert f16.aircraft.mass == pytest.approx(637.1595)
     assert f16.aircraft.inertia[0, 2] == pytest.approx(-982.0)
@@ -124,16 +128,16 @@ def test_vehicles_come_from_the_daveml_models(cases):
 def test_shared_sphere_and_brick_cases_pass(flown, case):
     traj = flown[case]
     assert traj.completed
-    refs = nesc.load_reference(case, REF)
+    refs = load_reference(case, REF)
     assert len(refs) >= 5
-    cmp = nesc.compare(traj, refs, rule="mean")  # the strict reading of the data README
+    cmp = compare(traj, refs, rule="mean")  # the strict reading of the data README
     assert len(cmp.signals) >= 30
     assert cmp.passed, cmp.table()
 
 
 def test_brick_through_the_daveml_force_slot_matches_the_compiled_build_up(cases):
-    a = nesc.fly_case("03", cases=cases, dt=0.01, duration=5.0)
-    b = nesc.fly_case("03", cases=cases, dt=0.01, duration=5.0, external=True)
+    a = fly_case("03", cases=cases, dt=0.01, duration=5.0)
+    b = fly_case("03", cases=cases, dt=0.01, duration=5.0, external=True)
     for name in ("bodyAngularRateWrtEi_deg_s_Roll", "bodyAngularRateWrtEi_deg_s_Yaw",
                  "eulerAngle_deg_Pitch", "altitudeMsl_ft", "aero_bodyMoment_ftlbf_M"):
         np.testing.assert_allclose(b[name], a[name], rtol=1e-10, atol=1e-12 * np.max(np.abs(a[name])))
@@ -142,14 +146,14 @@ def test_brick_through_the_daveml_force_slot_matches_the_compiled_build_up(cases
 @pytest.mark.slow
 @pytest.mark.parametrize("case", F16_SHARED)
 def test_shared_f16_cases_pass_against_the_others_mean(cases, case):
-    traj = nesc.fly_case(case, cases=cases)
+    traj = fly_case(case, cases=cases)
     assert traj.completed
-    refs = nesc.load_reference(case, REF)
-    cmp = nesc.compare(traj, refs)  # the default, leave-one-out band
+    refs = load_reference(case, REF)
+    cmp = compare(traj, refs)  # the default, leave-one-out band
     assert cmp.rule == "others" and cmp.passed, cmp.table()
     # signals three participants share are within 1.25 times the strict band as well (it is half
     # the participants' gap where only two share a signal, and there we may sit just outside it)
-    strict = nesc.compare(traj, refs, "mean")
+    strict = compare(traj, refs, "mean")
     assert all(s.ratio < 1.25 for s in strict.signals if s.n_sims >= 3), strict.table()
     # and one participant flies nearly our trajectory: the median of its largest distance from
     # ours is under a quarter of the band
@@ -157,11 +161,11 @@ def test_shared_f16_cases_pass_against_the_others_mean(cases, case):
 
 
 def test_f16_trim_matches_the_participants(cases):
-    model = nesc.F16Model()
+    model = F16Model()
     from flightsim.core.params import build
 
-    params = build(model.aircraft, nesc._environment(cases["11"]))
-    tr = nesc.trim_f16(model, params, cases["11"].initial)
+    params = build(model.aircraft, _environment(cases["11"]))
+    tr = trim_f16(model, params, cases["11"].initial)
     assert np.max(np.abs(tr["residual"])) < 1e-10
     # participants 4 and 5 start case 11 at pitch 2.63873 and 2.63893 deg; NASA's README prints
     # elevator -3.2410 deg and throttle 13.9019 % for its constant 32.174 ft/s^2 gravity
@@ -226,12 +230,12 @@ def test_winds_push_the_sphere_along_the_air_relative_drag(flown, cases, case):
 
 @pytest.mark.slow
 def test_case13_2_and_13_4_autopilot_responses(cases):
-    t = nesc.fly_case("13.2", cases=cases)
+    t = fly_case("13.2", cases=cases)
     keas = t["equivalentAirspeed_nmi_h"]
     assert t.completed and abs(keas[50] - keas[0]) < 0.05  # engaged without a transient
     assert keas[0] - keas[-1] > 3.0  # 5 KEAS commanded down; type-0 autopilot
     assert np.max(np.abs(t["altitudeMsl_ft"] - t["altitudeMsl_ft"][0])) < 30.0
-    t = nesc.fly_case("13.4", cases=cases)
+    t = fly_case("13.4", cases=cases)
     assert t.completed
     # the course moves 2000 ft right at 20 s: the aircraft banks right, then returns to 45 deg
     r = np.column_stack([t[f"gePosition_ft_{a}"] for a in "XYZ"])
@@ -255,7 +259,7 @@ def _continuity(t):
 
 @pytest.mark.slow
 def test_case15_circles_the_north_pole(cases):
-    t = nesc.fly_case("15", cases=cases)
+    t = fly_case("15", cases=cases)
     assert t.completed
     _continuity(t)
     colat_nmi = (90.0 - t["latitude_deg"]) * 60.0
@@ -271,7 +275,7 @@ def test_case15_circles_the_north_pole(cases):
 
 @pytest.mark.slow
 def test_case16_circles_the_equator_date_line_point(cases):
-    t = nesc.fly_case("16", cases=cases)
+    t = fly_case("16", cases=cases)
     assert t.completed
     _continuity(t)
     lat, lon = t["latitude_deg"], t["longitude_deg"]
@@ -290,28 +294,28 @@ def _fake(values, name="altitudeMsl_ft"):
 
 
 def test_comparison_rules_on_known_numbers(cases):
-    traj = nesc.Trajectory(case=cases["01"], columns={"time": np.arange(0, 1.05, 0.1),
+    traj = Trajectory(case=cases["01"], columns={"time": np.arange(0, 1.05, 0.1),
                                                       "altitudeMsl_ft": np.full(11, 103.0)},
                            status="completed", wall_time_s=0.0, dt=0.1, integrator="-")
     refs = _fake([100.0, 101.0, 105.0])  # mean 102, largest deviation 3 (sim 2)
-    s = nesc.compare(traj, refs, "mean").signals[0]
+    s = compare(traj, refs, "mean").signals[0]
     assert (s.deviation, s.band, s.n_sims) == pytest.approx((1.0, 3.0, 3))
     assert s.band_others == pytest.approx(4.5)  # 105 against the mean 100.5 of the others
     assert s.floor == pytest.approx(1e-9 * 102.0)
     # a newcomer identical to the outermost participant: on the README band's edge, within the
     # leave-one-out band by (n - 1) / n
     traj.columns["altitudeMsl_ft"] = np.full(11, 105.0)
-    assert nesc.compare(traj, refs, "mean").signals[0].ratio == pytest.approx(1.0, rel=1e-7)  # floor
-    assert nesc.compare(traj, refs, "others").signals[0].ratio == pytest.approx(2 / 3, rel=1e-7)
+    assert compare(traj, refs, "mean").signals[0].ratio == pytest.approx(1.0, rel=1e-7)  # floor
+    assert compare(traj, refs, "others").signals[0].ratio == pytest.approx(2 / 3, rel=1e-7)
     traj.columns["altitudeMsl_ft"] = np.full(11, 105.01)
-    assert not nesc.compare(traj, refs, "mean").passed
+    assert not compare(traj, refs, "mean").passed
     # wrapped angles: 179 and -179 average to 180, not 0
     traj.columns["eulerAngle_deg_Yaw"] = np.full(11, -180.0)
     refs = _fake([179.0, -179.0], "eulerAngle_deg_Yaw")
-    s = [x for x in nesc.compare(traj, refs, "mean").signals if x.name == "eulerAngle_deg_Yaw"][0]
+    s = [x for x in compare(traj, refs, "mean").signals if x.name == "eulerAngle_deg_Yaw"][0]
     assert s.deviation == pytest.approx(0.0, abs=1e-9) and s.band == pytest.approx(1.0)
-    with pytest.raises(nesc.NescError, match="rule"):
-        nesc.compare(traj, refs, "median")
+    with pytest.raises(NescError, match="rule"):
+        compare(traj, refs, "median")
 
 
 def test_the_verdict_judges_every_signal_the_participants_share(cases):
@@ -319,14 +323,14 @@ def test_the_verdict_judges_every_signal_the_participants_share(cases):
     we lack fails the case; one only a single participant has is listed as not judged; without
     participants the case is "no reference data" and does not pass."""
     tt = np.arange(0, 1.05, 0.1)
-    traj = nesc.Trajectory(case=cases["01"], columns={"time": tt, "altitudeMsl_ft": np.full(11, 102.0)},
+    traj = Trajectory(case=cases["01"], columns={"time": tt, "altitudeMsl_ft": np.full(11, 102.0)},
                            status="completed", wall_time_s=0.0, dt=0.1, integrator="-")
     refs = _fake([100.0, 101.0, 105.0])
-    assert nesc.compare(traj, refs).passed  # the one shared signal: within both bands
+    assert compare(traj, refs).passed  # the one shared signal: within both bands
     refs["sim_00"]["speedOfSound_ft_s"] = np.full(11, 1116.0)  # only one participant has it
     refs["sim_01"]["eulerAngle_deg_Roll"] = np.zeros(11)       # two share it; we lack it
     refs["sim_02"]["eulerAngle_deg_Roll"] = np.zeros(11)
-    cmp = nesc.compare(traj, refs)
+    cmp = compare(traj, refs)
     assert [s.name for s in cmp.signals] == ["altitudeMsl_ft"] and all(s.passed for s in cmp.signals)
     assert cmp.missing == ("eulerAngle_deg_Roll",) and not cmp.passed and cmp.verdict == "failed"
     assert cmp.not_judged == {"speedOfSound_ft_s": "one participant"}
@@ -340,26 +344,26 @@ def test_the_verdict_judges_every_signal_the_participants_share(cases):
     rules = d["signals"][0]["rules"]
     assert rules["mean"]["band"] == pytest.approx(3.0) and rules["others"]["band"] == pytest.approx(4.5)
     assert rules["mean"]["passed"] and rules["others"]["passed"]
-    none = nesc.compare(traj, {})
+    none = compare(traj, {})
     assert not none.compared and not none.passed and none.verdict == "no reference data"
     assert none.to_dict()["verdict"] == "no reference data" and "NOT COMPARED" in none.table()
 
 
 def test_csv_has_the_nesc_columns_at_10_hz(flown, tmp_path):
-    p = nesc.write_csv(flown["01"], tmp_path / "c.csv")
+    p = write_csv(flown["01"], tmp_path / "c.csv")
     with open(p) as f:
         rows = list(csv.reader(f))
-    assert tuple(rows[0]) == nesc.NESC_COLUMNS
+    assert tuple(rows[0]) == NESC_COLUMNS
     t = np.array([float(r[0]) for r in rows[1:]])
     np.testing.assert_allclose(t, np.arange(301) * 0.1, atol=1e-9)
-    ref = nesc._read_table(next((REF / "Atmos_01_DroppedSphere").glob("*sim_05*")))
+    ref = _read_table(next((REF / "Atmos_01_DroppedSphere").glob("*sim_05*")))
     assert set(ref) - {"feVelocity_ft_s_Z"} <= set(rows[0])  # every column a participant writes
-    back = nesc._read_table(p)
+    back = _read_table(p)
     np.testing.assert_array_equal(back["altitudeMsl_ft"], flown["01"]["altitudeMsl_ft"])
 
 
 def test_overlay_png_without_participants(flown, tmp_path):
-    p = nesc.plot_overlay(flown["07"], {}, tmp_path / "h.png")  # with them: test_cli_png_and_table
+    p = plot_overlay(flown["07"], {}, tmp_path / "h.png")  # with them: test_cli_png_and_table
     assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 20_000
 
 

@@ -12,12 +12,13 @@ from flightsim.closedloop.flight import fly
 from flightsim.closedloop.profiles import Step
 from flightsim.core.model import load_aircraft
 from flightsim.core.params import build
-from flightsim.nesc import cases as nesc
+from flightsim.nesc.cases import load_cases
+from flightsim.nesc.comparison import load_reference
 
 
 @pytest.fixture(scope="module")
 def f16_case13():
-    ic = nesc.load_cases()["13.1"].initial
+    ic = load_cases()["13.1"].initial
     p = build(load_aircraft("f16"))
     tp = trim(p, speed_ft_s=float(np.linalg.norm(ic.v_ned_ft_s)), altitude_ft=ic.altitude_msl_ft,
               gamma_deg=0.0)
@@ -40,7 +41,7 @@ def test_altitude_step_lands_in_the_participants_spread(f16_case13):
     p, tp = f16_case13
     f = fly(p, tp, create("nesc-f16-autopilot"), {"h": Step(100.0, 5.0)}, 20.0)
     assert f.completed
-    refs = nesc.load_reference("13.1")
+    refs = load_reference("13.1")
     grid = np.arange(0.0, 20.01, 0.1)
     theirs = np.array([np.interp(grid, r["time"], r["altitudeMsl_ft"] - r["altitudeMsl_ft"][0])
                        for r in refs.values()])

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from conftest import free_port
 from flightsim.cli.main import main
-from flightsim.nesc import cases as nesc
+from flightsim.nesc.comparison import compare, load_reference, reference_values
+from flightsim.nesc.flights import fly_case
 from flightsim.nesc.recording import GROUPS, case_summary_markdown, group_of
 from flightsim.recording.replay import blueprint_views
 from rerun.chunk import RrdReader
@@ -26,9 +27,9 @@ def test_cases_go_to_one_file_one_recording_each(tmp_path, capsys):
     reader = RrdReader(out)
     stores = reader.recordings()
     assert len(stores) == 2
-    traj = nesc.fly_case("01")
-    refs = nesc.load_reference("01")
-    cmp = nesc.compare(traj, refs)
+    traj = fly_case("01")
+    refs = load_reference("01")
+    cmp = compare(traj, refs)
     by_case = {}
     for st in stores:
         rows = _entities(reader, st)
@@ -38,7 +39,7 @@ def test_cases_go_to_one_file_one_recording_each(tmp_path, capsys):
     # every compared signal has its check, ours and each participant's series, all their rows
     for s in cmp.signals:
         ent = s.name.replace("/", "_")
-        n_ok = int((np.isfinite(nesc.reference_values(refs, s.name, traj.t)).sum(axis=0) >= 2).sum())
+        n_ok = int((np.isfinite(reference_values(refs, s.name, traj.t)).sum(axis=0) >= 2).sum())
         assert one[f"/check/{ent}"] == n_ok
         assert one[f"/signals/{ent}/flightsim"] == traj.t.size
         for sim, r in refs.items():
@@ -52,16 +53,16 @@ def test_cases_go_to_one_file_one_recording_each(tmp_path, capsys):
 
 
 def test_summary_names_the_verdict_and_the_closest_participant():
-    traj = nesc.fly_case("01")
-    cmp = nesc.compare(traj, nesc.load_reference("01"))
+    traj = fly_case("01")
+    cmp = compare(traj, load_reference("01"))
     md = case_summary_markdown(traj, cmp)
     assert "verdict: **PASS**" in md and f"closest participant: {cmp.closest[0]}" in md
     assert md.count("\n| ") == len(cmp.signals) + 1  # header + a row per signal
-    assert "not compared" in case_summary_markdown(nesc.fly_case("07"), None)
+    assert "not compared" in case_summary_markdown(fly_case("07"), None)
 
 
 def test_every_signal_has_a_tab():
-    names = list(nesc.fly_case("01").columns)
+    names = list(fly_case("01").columns)
     tabs = {group_of(n) for n in names if n != "time"}
     assert tabs <= {g for g, _ in GROUPS} and len(tabs) >= 4
     assert group_of("eulerAngle_deg_Yaw") == "attitude and rates"

@@ -1,5 +1,5 @@
 """Benchmark: the NESC F-16 on the compiled kernel (aircraft/f16.toml) against the F-86 and
-against the F-16's Python DAVE-ML path (flightsim.nesc.cases.F16Model through the external-force slot).
+against the F-16's Python DAVE-ML path (flightsim.nesc.f16.F16Model through the external-force slot).
 
 Both compiled flights are free flights from trim with RK4 at the same step, every state and
 output logged; the Python path flies the same F-16 (its control law with SAS and autopilot off)
@@ -34,22 +34,24 @@ def _rate(tp, seconds: float, dt: float, repeats: int) -> float:
 
 def _python_path_rate(seconds: float, dt: float) -> float:
     from flightsim.core.params import Environment, build
-    from flightsim.nesc import cases as nesc
+    from flightsim.nesc.cases import load_cases
+    from flightsim.nesc.f16 import F16Model, trim_f16
+    from flightsim.nesc.vehicles import fly_external
 
-    ic = nesc.load_cases()["11"].initial
-    model = nesc.F16Model("control")
+    ic = load_cases()["11"].initial
+    model = F16Model("control")
     params = build(model.aircraft, Environment())
-    tr = nesc.trim_f16(model, params, dataclasses.replace(ic, latitude_deg=0.0, longitude_deg=0.0))
+    tr = trim_f16(model, params, dataclasses.replace(ic, latitude_deg=0.0, longitude_deg=0.0))
     model.trim = (tr["throttle"], tr["long_stick"])
     t = time.perf_counter()
-    fl = nesc.fly_external(params, tr["x0"], model, seconds, dt, log_dt=dt)
+    fl = fly_external(params, tr["x0"], model, seconds, dt, log_dt=dt)
     return fl.steps / (time.perf_counter() - t)
 
 
 def main(argv: list[str] | None = None) -> int:
     from flightsim.analysis.trim import trim
     from flightsim.core.model import load_aircraft
-    from flightsim.nesc import cases as nesc
+    from flightsim.nesc.cases import load_cases
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
@@ -57,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=120.0, help="simulated seconds per repeat")
     ap.add_argument("--dt", type=float, default=1.0 / 120.0)
     args = ap.parse_args(argv)
-    ic = nesc.load_cases()["11"].initial
+    ic = load_cases()["11"].initial
     f16 = trim(load_aircraft("f16"), speed_ft_s=math.hypot(*ic.v_ned_ft_s), altitude_ft=ic.altitude_msl_ft)
     f86 = trim(load_aircraft("f86"), speed_ft_s=275.0, altitude_ft=0.0, gamma_deg=-3.0)
     res = {"dt": args.dt, "f16_steps_per_s": _rate(f16, args.seconds, args.dt, args.repeats),

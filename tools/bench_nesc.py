@@ -20,18 +20,19 @@ import time
 
 def bench(case_ids: list[str], repeats: int, dt: float | None) -> list[dict]:
     """Median wall time of ``repeats`` flights of each case (after one warm-up flight)."""
-    from flightsim.nesc import cases as nesc
+    from flightsim.nesc.cases import load_cases
+    from flightsim.nesc.flights import fly_case
 
-    cases = nesc.load_cases()
+    cases = load_cases()
     rows = []
     for cid in case_ids:
         t0 = time.perf_counter()
-        traj = nesc.fly_case(cid, cases=cases, dt=dt)
+        traj = fly_case(cid, cases=cases, dt=dt)
         first = time.perf_counter() - t0
         walls = []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            traj = nesc.fly_case(cid, cases=cases, dt=dt)
+            traj = fly_case(cid, cases=cases, dt=dt)
             walls.append(time.perf_counter() - t0)
         wall = statistics.median(walls)
         sim = float(traj.t[-1])

@@ -10,18 +10,9 @@ import json
 import sys
 from pathlib import Path
 
-from flightsim.nesc.cases import (
-    BAND_RULES,
-    DEFAULT_RULE,
-    FLOWN_CASES,
-    NescError,
-    compare,
-    fly_case,
-    load_cases,
-    load_reference,
-    plot_overlay,
-    write_csv,
-)
+from flightsim.nesc.cases import FLOWN_CASES, NescError, load_cases
+from flightsim.nesc.comparison import BAND_RULES, DEFAULT_RULE, compare, load_reference, plot_overlay
+from flightsim.nesc.flights import fly_case, write_csv
 from flightsim.validation import output_file, output_folder
 
 

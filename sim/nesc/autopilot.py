@@ -7,7 +7,7 @@ true course, written as DAVE-ML. :class:`NescF16Autopilot` runs it, compiled to 
 F-16's effectors: the shipped ``f16`` aircraft flies with its own flight control system.
 
 The NESC check-cases evaluate this law at every integration stage on WGS-84
-(:mod:`flightsim.nesc.cases`); here it is sampled at ``rate_hz`` with a zero-order hold, as any
+(:mod:`flightsim.nesc.f16`); here it is sampled at ``rate_hz`` with a zero-order hold, as any
 plugin is. Commands are perturbations of altitude ``h`` (ft) and heading ``psi`` (rad, used
 as the true course command: no wind and little sideslip make them the same); the airspeed is
 held at its trim equivalent airspeed.
@@ -63,10 +63,10 @@ class NescF16Autopilot(Autopilot):
         super().__init__(self.MEASUREMENTS, self.COMMANDS, self.EFFECTORS, rate_hz,
                          name=name or "nesc-f16-autopilot")
         # lazy: numba; listing the plugin must not compile the NESC cases
-        from flightsim.nesc import cases as nesc
+        from flightsim.nesc.f16 import F16Model
 
         # the same law (and inputs) the NESC cases fly, compiled
-        self._model = nesc.F16Model("control")
+        self._model = F16Model("control")
         self._law = self._model._ctrl
         self._inputs = list(self._model._ctrl_inputs)
         self._ix = {n: i for i, n in enumerate(self._inputs)}

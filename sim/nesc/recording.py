@@ -5,7 +5,7 @@ One recording per case (``"NESC case <id>: <title>"``), several cases merged int
 
 ``/check/<signal>``
     The test itself: our deviation from the participants' mean, and the band (plus and
-    minus the verdict's limit, :mod:`flightsim.nesc.cases`), at the comparison's 10 Hz times.
+    minus the verdict's limit, :mod:`flightsim.nesc.comparison`), at the comparison's 10 Hz times.
 ``/signals/<signal>/flightsim``, ``/signals/<signal>/<sim_NN>``
     Our trajectory and each participant's, in the NESC units.
 ``/path/flightsim``, ``/path/<sim_NN>``
@@ -25,7 +25,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-from flightsim.nesc.cases import WRAPPED, CaseComparison, Trajectory, _wrap, reference_values
+from flightsim.nesc.comparison import CaseComparison, reference_values, wrap_deg
+from flightsim.nesc.flights import WRAPPED, Trajectory
 from flightsim.recording.process import temp_folder
 from flightsim.recording.recorder import (
     DEFAULT_GRPC_URL,
@@ -196,7 +197,7 @@ def record_case(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
         ok = fin.sum(axis=0) >= 2
         m = np.where(fin[:, ok], vals[:, ok], 0.0).sum(axis=0) / fin[:, ok].sum(axis=0)
         d = traj.columns[s.name][ok] - m
-        d = _wrap(d) if s.name in WRAPPED else d
+        d = wrap_deg(d) if s.name in WRAPPED else d
         lim = np.full(d.size, s.limit)
         series(f"check/{_entity(s.name)}", t[ok], np.column_stack([d, lim, -lim]),
                ["ours - mean", "+band", "-band"], [_OURS, (200, 60, 60), (200, 60, 60)], [2.0, 1.0, 1.0])
