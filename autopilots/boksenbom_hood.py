@@ -52,7 +52,10 @@ from typing import Any
 
 import control as ct
 import numpy as np
+from flightsim.autopilots import margins as mg
+from flightsim.autopilots.controllers import ControllerFileError, load_controller
 from flightsim.autopilots.plant import Plant
+from flightsim.autopilots.plots import magnitude_matrix_png, step_response_matrix_png
 from flightsim.autopilots.transfer_matrix import (
     CANCEL_TOL,
     TransferMatrix,
@@ -400,8 +403,6 @@ class BoksenbomHoodResult:
         flightsim.autopilots.margins.Robustness or None
             None when the controller is improper (no realisation to break).
         """
-        from flightsim.autopilots import margins as mg
-
         if self.improper:
             return None
         sigma = self.margin_sigma if sigma is None else sigma
@@ -1013,8 +1014,6 @@ def run(plant: Plant, args: argparse.Namespace) -> BoksenbomHoodResult:
 def _run_controller_file(plant: Plant, args: argparse.Namespace, spec: str,
                          follow_corrected: bool = True) -> BoksenbomHoodResult:
     """The design with the controller of a controller file (and its ``corrected`` one beside)."""
-    from flightsim.autopilots.controllers import ControllerFileError, load_controller
-
     n = len(plant.outputs)
     clash = [o for o in ("cii", "cii_leadlag", "drop") if getattr(args, o, None)]
     if clash:
@@ -1077,8 +1076,6 @@ def write_pngs(result: BoksenbomHoodResult, directory: str | Path,
     list of str
         The files written.
     """
-    from flightsim.autopilots.plots import magnitude_matrix_png, step_response_matrix_png
-
     out = Path(directory)
     files = [str(magnitude_matrix_png(result.controller(), out / "bh_controller_magnitude.png",
                                       title="controller |c_ij(jw)|"))]

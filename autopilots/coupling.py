@@ -72,6 +72,7 @@ from typing import Any
 import control as ct
 import numpy as np
 import scipy.linalg
+from flightsim.autopilots.plots import magnitude_matrix_png, step_response_matrix_png
 from slycot import ab08nd
 
 from .. import validation as V
@@ -1026,13 +1027,6 @@ class PairingResult:
         best = self.sequences[0] if self.sequences else None
         return best if best is not None and best.feasible else None
 
-    def effective(self, output: str, input: str) -> Rational:
-        """The all-other-loops-tight effective plant of a pair."""
-        for y, u, _, r in self.effective_plants:
-            if (y, u) == (output, input):
-                return r
-        raise SignalNameError(f"no pair ({output}, {input}) in {self.outputs} x {self.inputs}")
-
     def numerator(self, outputs: Sequence[str], inputs: Sequence[str]) -> Polynomial:
         """A coupling numerator by names (any order; sign follows the pairing order)."""
         return CouplingNumerators(self.plant).numerator(outputs, inputs)
@@ -1211,8 +1205,6 @@ def write_pngs(result: PairingResult, directory: str | Path) -> list[Path]:
     list of Path
         ``plant_step.png``, ``plant_magnitude.png``, ``effective_plants_magnitude.png``.
     """
-    from flightsim.autopilots.plots import magnitude_matrix_png, step_response_matrix_png
-
     d = Path(directory)
     g = result.plant
     ys, us = result.outputs, result.inputs

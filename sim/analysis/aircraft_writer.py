@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import copy
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -44,8 +45,6 @@ def apply_identification(data: dict, ident: Identification, source_text: str | N
     digits : int
         Significant digits written.
     """
-    import copy
-
     out = copy.deepcopy(data)
     aero = out.setdefault("aero", {})
     if aero.get("axes", "stability") != "stability":

@@ -638,4 +638,3 @@ def linear_model(terms: Mapping, point: FlightPoint, mass: MassGeometry, states:
         else:
             raise IdentificationError(f"output {o!r}: expected a state or 'ay'")
     return A, B, C, D
-

@@ -19,22 +19,17 @@ from flightsim.core.units import G0_FT_S2, UNITS
 LATERAL_STATES = ("beta", "p", "r", "phi")
 
 
-
 LONGITUDINAL_STATES = ("V", "alpha", "q", "theta")
-
 
 
 #: aircraft-file variable of each state column
 COLUMN_VAR = {"beta": "beta", "p": "p_hat", "r": "r_hat", "alpha": "alpha", "q": "q_hat", "V": "mach"}
 
 
-
 LATERAL_COEFS = ("CY", "Cl", "Cn")
 
 
-
 LONGITUDINAL_COEFS = ("CL", "CD", "Cm")
-
 
 
 #: signal suffixes and their units (longest first)
@@ -42,10 +37,8 @@ _SUFFIXES = (("_deg_s", "deg/s"), ("_rad_s", "rad/s"), ("_ft_s2", "ft/s^2"), ("_
              ("_deg", "deg"), ("_rad", "rad"), ("_g", "g"))
 
 
-
 _CANONICAL = {"phi": "phi", "beta": "beta", "p": "p", "r": "r", "q": "q", "alpha": "alpha",
               "theta": "theta", "V": "V", "v_p": "V", "a_y": "ay", "ay": "ay"}
-
 
 
 _SIGNAL_UNIT_KIND = {"phi": "angle", "beta": "angle", "alpha": "angle", "theta": "angle",
@@ -53,15 +46,12 @@ _SIGNAL_UNIT_KIND = {"phi": "angle", "beta": "angle", "alpha": "angle", "theta":
                      "ay": "acceleration"}
 
 
-
 _ACCEL_UNITS = {"ft/s^2": 1.0, "g": G0_FT_S2}
-
 
 
 class IdentificationError(ValueError):
     """A source model, flight condition or request the converter cannot use; the message
     says what was wrong and what was expected."""
-
 
 
 @dataclass(frozen=True)
@@ -156,7 +146,6 @@ class FlightPoint:
                    g=trim_point.params.env.g_ft_s2)
 
 
-
 @dataclass(frozen=True)
 class MassGeometry:
     """Mass, body-axis inertia about the CG (Etkin's Ixz sign) and reference geometry.
@@ -209,7 +198,6 @@ class MassGeometry:
         elif axes != "body":
             raise IdentificationError(f"axes {axes!r}: expected 'stability' or 'body'")
         return J[np.ix_([0, 2], [0, 2])]
-
 
 
 @dataclass
@@ -308,7 +296,6 @@ class LinearSource:
         return A, B, C, D
 
 
-
 def parse_signal(name: str, default_units: Mapping[str, str] | None = None) -> tuple[str, str]:
     """Canonical name and unit of a signal named like ``p_deg_s``, ``a_y_ft_s2`` or ``delta_a_deg``.
 
@@ -340,7 +327,6 @@ def parse_signal(name: str, default_units: Mapping[str, str] | None = None) -> t
     return canon, unit or units[_SIGNAL_UNIT_KIND[canon]]
 
 
-
 def _unit_factor(unit: str, kind: str, what: str) -> float:
     if kind == "acceleration":
         if unit not in _ACCEL_UNITS:
@@ -355,7 +341,6 @@ def _unit_factor(unit: str, kind: str, what: str) -> float:
     elif ukind != kind:
         raise IdentificationError(f"{what}: unit {unit!r} is a {ukind}; expected a {kind}")
     return UNITS[unit][1]
-
 
 
 def source_from_plant(plant, *, axes: str = "stability", moments: str = "primed",

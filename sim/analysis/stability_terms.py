@@ -59,7 +59,6 @@ def kinematics(states: Sequence[str], axes: str, pt: FlightPoint, mass: float
     return rows
 
 
-
 def trim_coefficients(pt: FlightPoint, mg: MassGeometry) -> tuple[float, float]:
     """(CL0, CD0) of the straight steady trim; needs the trim thrust."""
     if pt.thrust is None:
@@ -70,7 +69,6 @@ def trim_coefficients(pt: FlightPoint, mg: MassGeometry) -> tuple[float, float]:
     CL0 = (W * math.cos(pt.gamma) - pt.thrust * math.sin(pt.alpha)) / qS
     CD0 = (pt.thrust * math.cos(pt.alpha) - W * math.sin(pt.gamma)) / qS
     return CL0, CD0
-
 
 
 def given_terms(given: Mapping | None) -> dict:
@@ -88,7 +86,6 @@ def given_terms(given: Mapping | None) -> dict:
                                           "alphadot_hat to CL, CD, Cm")
             out[c][v] = float(val)
     return out
-
 
 
 def rate_dimensional(given: dict, pt: FlightPoint, mg: MassGeometry, axes: str) -> dict:
@@ -115,10 +112,8 @@ def rate_dimensional(given: dict, pt: FlightPoint, mg: MassGeometry, axes: str) 
     }
 
 
-
 def row_family(name: str) -> str:
     return "lat" if name in LATERAL_STATES else "lon"
-
 
 
 def body_rate_rows(src: LinearSource, AB: np.ndarray, k: dict, pt: FlightPoint):
@@ -130,7 +125,6 @@ def body_rate_rows(src: LinearSource, AB: np.ndarray, k: dict, pt: FlightPoint):
         ca, sa = math.cos(pt.alpha), math.sin(pt.alpha)
         return pd * ca - rd * sa, pd * sa + rd * ca
     return pd, rd
-
 
 
 def lateral_body_to_stability(lat: dict, alpha: float) -> dict:
@@ -154,7 +148,6 @@ def lateral_body_to_stability(lat: dict, alpha: float) -> dict:
             out[c]["p"] = cp * ca + cr * sa
             out[c]["r"] = -cp * sa + cr * ca
     return out
-
 
 
 def lateral_stability_to_body(terms: dict, alpha: float) -> dict:

@@ -79,7 +79,6 @@ def level_trim_constants(aircraft, point: FlightPoint, *, elevator: str = "eleva
             "thrust": T}
 
 
-
 def local_longitudinal_terms(coefficients, *, V: float, cbar: float, alpha: float,
                              elevator: float, cg_shift: float = 0.0, step: float = 1e-4,
                              polar_alphas: Sequence[float] | None = None) -> dict:

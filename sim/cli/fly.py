@@ -27,10 +27,7 @@ from flightsim.validation import output_file, output_folder
 
 
 def _scenario_names() -> list[str]:
-    try:
-        return [m.replace("_", "-") for m in sc.scenario_modules()]
-    except ImportError:
-        return []
+    return [m.replace("_", "-") for m in sc.scenario_modules()]
 
 
 def _list() -> int:

@@ -44,7 +44,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_identify)
 
 
-
 def _cmd_identify(args) -> int:
     # lazy: python-control, for plant files only; the trim, which building the parser must not import
     from flightsim.analysis.trim import FlightCondition, TrimError, trim
@@ -92,5 +91,3 @@ def _cmd_identify(args) -> int:
     if args.out:
         print(f"wrote {args.out}")
     return 0
-
-

@@ -1,17 +1,18 @@
-"""The ``flightsim`` command line.
+"""The ``flightsim`` command line: the parser, the ``aircraft`` and ``design`` commands, the entry point.
 
-Subcommands are registered here from the modules that implement them; each
-returns an exit status. Bad input (an aircraft or plant file that fails its
-checks, an unknown name) prints one clear line on stderr and exits 2.
+Each other subcommand registers itself from its own module; each returns an exit status. Bad
+input prints one line on stderr and exits 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import json
 import math
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -38,7 +39,7 @@ def one_blas_thread() -> None:
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 
-#: modules that add subcommands through ``register(subparsers)``, if present
+#: modules that add subcommands through ``register(subparsers)``
 _PLUGGED = ("flightsim.cli.trim", "flightsim.cli.jsbsim", "flightsim.cli.fly", "flightsim.cli.nesc",
             "flightsim.cli.replay", "flightsim.cli.autopilots", "flightsim.cli.identify",
             "flightsim.cli.campaign")
@@ -105,19 +106,14 @@ def _cmd_aircraft_show(args) -> int:
 # --- design -----------------------------------------------------------------------
 def _add_design(sub, methods: bool = True) -> None:
     """Add ``design METHOD``; ``methods=False`` adds only the command's name and help (its method
-    modules import python-control, about a second, which no other command needs to parse)."""
+    modules import python-control, which no other command needs to parse)."""
     p = sub.add_parser("design", help="design a decoupling controller from a linear plant file")
     if not methods:
         return
     dsub = p.add_subparsers(dest="method", metavar="METHOD")
     dsub.required = True
     for name, modname in _DESIGNS:
-        try:
-            mod = importlib.import_module(modname)
-        except ImportError:
-            continue
-        if not hasattr(mod, "add_arguments") or not hasattr(mod, "run"):
-            continue
+        mod = importlib.import_module(modname)
         mp = dsub.add_parser(name, help=(mod.__doc__ or name).strip().splitlines()[0])
         mp.add_argument("--plant", required=True, metavar="NAME|FILE",
                         help="plant file (TOML or JSON): state space or tf matrix, or a shipped plant by "
@@ -155,7 +151,7 @@ def _run_design(args) -> int:
 
 
 def _json_default(o):
-    import numpy as np
+    import numpy as np  # lazy: after one_blas_thread has set NumPy's threads
 
     if isinstance(o, np.ndarray):
         return o.tolist()
@@ -195,11 +191,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
     _add_design(sub, methods=command in (None, "design"))
     for modname in _PLUGGED:
-        try:
-            mod = importlib.import_module(modname)
-        except ImportError:
-            continue
-        mod.register(sub)
+        importlib.import_module(modname).register(sub)
     return ap
 
 
@@ -233,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     except (CliError, AircraftFileError) as exc:
         print(f"flightsim: error: {' '.join(str(exc).split())}", file=sys.stderr)  # one line
         return 2
-    except (KeyError, ValueError) as exc:  # a PlantFileError too (a ValueError: its import costs a second)
+    except (KeyError, ValueError) as exc:  # a PlantFileError too (a ValueError)
         msg = exc.args[0] if exc.args else str(exc)
         print(f"flightsim: error: {' '.join(str(msg).split())}", file=sys.stderr)
         return 2
@@ -260,7 +252,7 @@ def interrupted_line(exc: BaseException) -> str:
     return f"flightsim: interrupted{at}; {where}"
 
 
-def _terminate(signum, frame) -> None:
+def _terminate(_signum, _frame) -> None:
     """SIGTERM: stop as Ctrl-C does (the recording of what was flown is written, exit 130)."""
     raise KeyboardInterrupt
 
@@ -268,16 +260,12 @@ def _terminate(signum, frame) -> None:
 def console_main() -> int:
     """The ``flightsim`` command: :func:`main`, then a quick exit.
 
-    By the end of a run the heap holds some 200,000 objects (the compiled flight code's and
-    python-control's among them), and the interpreter's final garbage collections walk them
-    all: 0.3 to 0.5 s of every command, after its work is done. Frozen (``gc.freeze``), they
-    are left to the process's exit; reference counting and ``atexit`` still run, so files and
-    recordings close as before.
+    By the end of a run the heap holds the compiled flight code's and python-control's objects,
+    and the interpreter's final garbage collections would walk them all after the work is done.
+    Frozen (``gc.freeze``), they are left to the process's exit; reference counting and
+    ``atexit`` still run, so files and recordings close as before.
     :func:`main` itself leaves the collector alone (tests and scripts call it in-process).
     """
-    import gc
-    import signal
-
     from flightsim.recording.process import clean_stale_temp_folders  # lazy: only the command cleans up
 
     one_blas_thread()

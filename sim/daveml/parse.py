@@ -575,8 +575,8 @@ class _Reader:
                     raise DaveMLError(str(exc), file=self.file, element="variableDef",
                                       ident=var_id, line=exc.line) from None
         for var_id, tree in calcs.items():
-            # a set difference with variables.keys() copied all the keys for every calculation:
-            # a 20,000-calculation chain took 17 s here
+            # membership per reference, not a set difference with variables.keys() (which copies
+            # every key for every calculation: quadratic in a long chain; tools/bench_daveml.py)
             unknown = sorted(r for r in references(tree) if r not in variables)
             if unknown:
                 raise DaveMLError(f"calculation references unknown varID(s) {unknown}",

@@ -237,22 +237,3 @@ def case_def(case: str | CaseDef, cases: Mapping[str, CaseDef] | None) -> CaseDe
     if key not in cases:
         raise NescError(f"unknown case {case!r}; expected one of {', '.join(cases)}")
     return cases[key]
-
-
-# --- vehicles ------------------------------------------------------------------------------------
-
-
-# --- the F-16 --------------------------------------------------------------------------------------
-
-
-# --- trajectories ----------------------------------------------------------------------------------
-
-#: extra columns of the F-16 cases (DAVE-ML variable names with their units)
-F16_COLUMNS = ("angleOfAttack_deg", "angleOfSideslip_deg", "equivalentAirspeed_nmi_h",
-               "elevatorDeflection_deg", "aileronDeflection_deg", "rudderDeflection_deg",
-               "powerLeverAngle_pct", "thrustBodyForce_lbf_X")
-
-
-# --- the participants' trajectories and the comparison ------------------------------------------
-
-

@@ -37,7 +37,6 @@ def _read_table(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-
 def load_reference(case: str | CaseDef, reference_dir: str | Path | None = None,
                    cases: Mapping[str, CaseDef] | None = None) -> dict[str, dict[str, np.ndarray]]:
     """The participants' trajectories of a case, by sim name (``"sim_01"``...).
@@ -73,15 +72,12 @@ def load_reference(case: str | CaseDef, reference_dir: str | Path | None = None,
     return out
 
 
-
 #: band rules of :func:`compare`
 BAND_RULES = ("others", "mean")
 
 
-
 #: the verdict's band (see :func:`compare`): leave-one-out, the like-for-like measure
 DEFAULT_RULE = "others"
-
 
 
 @dataclass(frozen=True)
@@ -140,7 +136,6 @@ class SignalComparison:
             out[rule] = {"band": limit, "ratio": self.deviation / limit,
                          "passed": bool(self.deviation <= limit)}
         return out
-
 
 
 @dataclass(frozen=True)
@@ -256,10 +251,8 @@ class CaseComparison:
         return text
 
 
-
 def wrap_deg(a: np.ndarray) -> np.ndarray:
     return (a + 180.0) % 360.0 - 180.0
-
 
 
 def _on_grid(grid: np.ndarray, t: np.ndarray, v: np.ndarray, wrapped: bool) -> np.ndarray:
@@ -269,7 +262,6 @@ def _on_grid(grid: np.ndarray, t: np.ndarray, v: np.ndarray, wrapped: bool) -> n
         v = np.degrees(np.unwrap(np.radians(v)))
     out = np.interp(grid, t, v, left=np.nan, right=np.nan)
     return wrap_deg(out) if wrapped else out
-
 
 
 def reference_values(refs: Mapping[str, Mapping[str, np.ndarray]], name: str, grid: np.ndarray
@@ -287,7 +279,6 @@ def reference_values(refs: Mapping[str, Mapping[str, np.ndarray]], name: str, gr
         base = vals[first, np.arange(grid.size)]
         vals = base + wrap_deg(vals - base)
     return vals
-
 
 
 def compare(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
@@ -379,7 +370,6 @@ def compare(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
                           tuple(missing), not_judged)
 
 
-
 def plot_overlay(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
                  path: str | Path, comparison: CaseComparison | None = None) -> Path:
     """One PNG: every compared signal (or, without participants, the main ones) over time.
@@ -387,7 +377,7 @@ def plot_overlay(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
     The participants are thin coloured lines, flightsim a black dashed line; a signal outside
     its band has its title in red.
     """
-    import matplotlib
+    import matplotlib  # lazy: matplotlib, for the PNGs only
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

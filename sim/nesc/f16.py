@@ -29,11 +29,9 @@ _F16_CONTROLS = {  # effector, DAVE-ML output, unit scale to internal, limits in
 }
 
 
-
 _CMD_INPUTS = ("stabilityAugmentationOn_disc", "autopilotOn_disc", "equivalentAirspeedCommand",
                "altitudeMslCommand", "lateralDeviationError", "trueBaseCourseCommand",
                "selectCircumnavigator_disc")
-
 
 
 class F16Model:
@@ -107,7 +105,6 @@ class F16Model:
                                      ["thrustBodyForce_X", "thrustBodyForce_Y", "thrustBodyForce_Z",
                                       "thrustBodyMoment_Roll", "thrustBodyMoment_Pitch",
                                       "thrustBodyMoment_Yaw"], tapes)
-        self._ctrl_model = ctrl
         feedback = ["altitudeMsl", "equivalentAirspeed", "angleOfAttack", "angleOfSideslip",
                     "eulerAngle_Roll", "eulerAngle_Pitch", "eulerAngle_Yaw", "bodyAngularRate_Roll",
                     "bodyAngularRate_Pitch", "bodyAngularRate_Yaw"]
@@ -129,12 +126,6 @@ class F16Model:
         self._no_aux = np.zeros(0)
         self._r_mrc = tuple(float(v) for v in -self.cg_wrt_mrc)  # MRC relative to the CG
         self._iy: list[int] | None = None
-
-    def design_point(self) -> dict[str, float]:
-        """The control law's design constants (trimmed alpha, theta, KEAS)."""
-        c = self._ctrl_model.constants
-        return {"trimmedAlpha": c["trimmedAlpha"], "trimmedTheta": c["trimmedTheta"],
-                "trimmedKEAS": c["trimmedKEAS"]}
 
     def _indices(self) -> list[int]:
         if self._iy is None:
@@ -186,7 +177,6 @@ class F16Model:
         return u, fm, zd, (fx, fy, fz, ml, mm, mn, tx, el, ail, rdr, pla, keas)
 
 
-
 def _fast_evaluator(model: DaveMLModel, inputs: Sequence[str], outputs: Sequence[str], tapes: bool):
     """``model.evaluator(inputs, outputs)``, compiled to a tape when ``tapes`` and it compiles."""
     if tapes:
@@ -197,12 +187,10 @@ def _fast_evaluator(model: DaveMLModel, inputs: Sequence[str], outputs: Sequence
     return model.evaluator(inputs, outputs)
 
 
-
 def _f16_initial_state(params: Params, ic: InitialCondition, theta: float) -> np.ndarray:
     return make_geodetic_state(params, ic.latitude_deg * DEG, ic.longitude_deg * DEG,
                                ic.altitude_msl_ft, ic.v_ned_ft_s, ic.roll_deg * DEG, theta,
                                ic.yaw_deg * DEG, (0.0, 0.0, 0.0), rates_relative_to="ned")
-
 
 
 def trim_f16(model: F16Model, params: Params, ic: InitialCondition,
@@ -232,7 +220,7 @@ def trim_f16(model: F16Model, params: Params, ic: InitialCondition,
     NescError
         If the trim does not converge.
     """
-    from scipy.optimize import root
+    from scipy.optimize import root  # lazy: scipy.optimize, for the trimmed F-16 cases only
 
     saved = model.commands, model.trim
     fixed = dict(commands or {})
@@ -278,10 +266,8 @@ def trim_f16(model: F16Model, params: Params, ic: InitialCondition,
         model.trim = saved[1]
 
 
-
 def _step(t: float, at: float, before: float, after: float) -> float:
     return after if t >= at - 1e-9 else before
-
 
 
 def f16_setup(c: CaseDef) -> tuple[F16Model, Callable[[dict], Callable]]:

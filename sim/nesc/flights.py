@@ -40,10 +40,8 @@ NESC_COLUMNS = (
 )
 
 
-
 #: columns that are angles wrapping at +/-180 deg
 WRAPPED = frozenset({"eulerAngle_deg_Yaw", "eulerAngle_deg_Roll", "longitude_deg"})
-
 
 
 @dataclass
@@ -89,7 +87,6 @@ class Trajectory:
             return self.columns[name]
         except KeyError:
             raise KeyError(f"no column {name!r}; columns: {', '.join(self.columns)}") from None
-
 
 
 def _nesc_columns(params: Params, t: np.ndarray, X: np.ndarray, Y: np.ndarray,
@@ -141,7 +138,6 @@ def _nesc_columns(params: Params, t: np.ndarray, X: np.ndarray, Y: np.ndarray,
     return out
 
 
-
 #: default RK4 steps (s): the compiled kernel cases at 1 ms, because the body-axis velocity of
 #: the tumbling brick (up to 40 deg/s) carries an RK4 truncation error of ~1e-6 ft into the
 #: ECEF position at 10 ms, where the participants agree to round-off (e.g. its zero z); the
@@ -150,11 +146,9 @@ def _nesc_columns(params: Params, t: np.ndarray, X: np.ndarray, Y: np.ndarray,
 DEFAULT_DT = {"kernel": 0.001, "f16": 0.005}
 
 
-
 def _environment(c: CaseDef) -> Environment:
     return Environment(planet=c.planet, wind_ned_ft_s=c.wind.ned_ft_s,
                        wind_shear_ned_1_s=c.wind.shear_ned_1_s)
-
 
 
 def _kernel_state(params: Params, ic: InitialCondition) -> np.ndarray:
@@ -162,7 +156,6 @@ def _kernel_state(params: Params, ic: InitialCondition) -> np.ndarray:
                                ic.altitude_msl_ft, ic.v_ned_ft_s, ic.roll_deg * DEG,
                                (ic.pitch_deg or 0.0) * DEG, ic.yaw_deg * DEG,
                                tuple(w * DEG for w in ic.rates_inertial_deg_s), "inertial")
-
 
 
 def fly_case(case: str | CaseDef, *, dt: float | None = None,
@@ -266,7 +259,6 @@ def fly_case(case: str | CaseDef, *, dt: float | None = None,
     cols["time"] = np.round(cols["time"], 9)
     return Trajectory(case=c, columns=cols, status=status, wall_time_s=time.perf_counter() - t0,
                       dt=dt, integrator=integrator, info=info)
-
 
 
 def write_csv(traj: Trajectory, path: str | Path) -> Path:

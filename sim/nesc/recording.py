@@ -118,7 +118,7 @@ def group_of(name: str) -> str:
 def case_blueprint(signals: Sequence[str], compared: Sequence[str], has_path: bool):
     """The check and the signals, a tab per group of signals (one plot each), the 3-D path; the
     summary beside."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun, for recordings only
 
     axis = time_axis()  # the whole case, zoomed together
 
@@ -144,7 +144,7 @@ def record_case(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
                 comparison: CaseComparison | None, path: Path | None = None, *, spawn: bool = False,
                 connect: str | None = None, properties: Mapping | None = None) -> None:
     """One case's recording: to a file, a spawned viewer and/or a running one."""
-    import rerun as rr
+    import rerun as rr  # lazy: rerun, for recordings only
 
     t = traj.t
     names = [n for n in traj.columns if n != "time"]

@@ -25,11 +25,9 @@ def load_nesc_dml(name: str, self_test: bool = False) -> DaveMLModel:
     return load_daveml(nesc_dir() / name, self_test=self_test)
 
 
-
 def _check_same(what: str, ours: float, theirs, rel: float = 1e-9) -> None:
     if theirs is not None and abs(ours - float(theirs)) > rel * max(abs(ours), 1e-30):
         raise NescError(f"{what}: the DAVE-ML model gives {ours!r}, the case file {theirs!r}")
-
 
 
 def mass_properties(inertia_file: str, cg_pct: float | None = None) -> dict[str, float]:
@@ -39,14 +37,12 @@ def mass_properties(inertia_file: str, cg_pct: float | None = None) -> dict[str,
     return v
 
 
-
 def inertia_tensor(v: Mapping[str, float]) -> np.ndarray:
     ixx, iyy, izz = v["bodyMomentOfInertia_Roll"], v["bodyMomentOfInertia_Pitch"], v[
         "bodyMomentOfInertia_Yaw"]
     ixz, ixy, iyz = v["bodyProductOfInertia_ZX"], v["bodyProductOfInertia_XY"], v[
         "bodyProductOfInertia_YZ"]
     return np.array([[ixx, -ixy, -ixz], [-ixy, iyy, -iyz], [-ixz, -iyz, izz]], dtype=float)
-
 
 
 def kernel_vehicle(case: str | CaseDef, cases: Mapping[str, CaseDef] | None = None) -> Aircraft:
@@ -104,14 +100,12 @@ def kernel_vehicle(case: str | CaseDef, cases: Mapping[str, CaseDef] | None = No
                     sensors={}, envelope={"V_min": 0.0})
 
 
-
 def rate_floor(case: CaseDef) -> float:
     """The brick model's airspeed floor (``minValue`` of trueAirspeed) for its rate terms."""
     if case.vehicle != "brick":
         return 1e-6
     m = load_nesc_dml("brick_aero.dml")
     return float(m.variables[m.var_id("trueAirspeed")].min_value or 1e-6)
-
 
 
 class ExternalForceModel(Protocol):
@@ -139,7 +133,6 @@ class ExternalForceModel(Protocol):
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, ...]]: ...
 
 
-
 @dataclass
 class ExternalFlight:
     """What :func:`fly_external` logged (at its log interval)."""
@@ -153,7 +146,6 @@ class ExternalFlight:
     params: Params
     status: str
     steps: int
-
 
 
 def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, duration: float,
@@ -238,7 +230,6 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
     return ExternalFlight(t=every * dt * np.arange(rows), X=X[:rows], Y=Y[:rows], U=U[:rows],
                           aux=Z[:rows], records=R[:rows], params=params,
                           status=integrate.STATUS[status], steps=k)
-
 
 
 class DaveMLBrick:

@@ -629,15 +629,12 @@ def _serve(inp, out) -> None:
     If the parent goes away mid-run, the runs it left are closed and placed all the same.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        import rerun  # noqa: F401  (the point of the process: imported while the parent flies)
-        import rerun.blueprint  # noqa: F401
-        from flightsim.recording import recorder, streaming  # noqa: F401  # lazy: the process's warm-up
-    except ImportError:
-        pass
-    else:
-        if not _waiting(inp):  # a flight already sent (a short command) goes first
-            _warm_up()
+    import rerun  # noqa: F401  (the point of the process: imported while the parent flies)
+    import rerun.blueprint  # noqa: F401
+    from flightsim.recording import recorder, streaming  # noqa: F401  # lazy: the process's warm-up
+
+    if not _waiting(inp):  # a flight already sent (a short command) goes first
+        _warm_up()
     while True:
         try:
             msg = _receive(inp)
