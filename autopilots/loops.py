@@ -41,15 +41,9 @@ from typing import Any
 import control as ct
 import numpy as np
 from flightsim.autopilots import margins as mg
-from flightsim.autopilots.coupling import (
-    ROOT_TOL,
-    PseudoControl,
-    _roots_list,
-    as_statespace,
-    is_rhp,
-    parse_pseudo_control,
-    transmission_zeros,
-)
+from flightsim.autopilots.coupling import as_statespace, is_rhp, transmission_zeros
+from flightsim.autopilots.polynomial import ROOT_TOL, roots_list
+from flightsim.autopilots.pseudo_controls import PseudoControl, parse_pseudo_control
 from flightsim.autopilots.sequential import (
     Loop,
     SequentialDesign,
@@ -207,7 +201,7 @@ def pseudo_control_from(plant: Any, spec: str, n_effectors: int) -> PseudoContro
 
     A plant file table counts as named NAME when its key is NAME or its ``name`` is NAME
     (the HARV file's ``[pseudo_control]`` is ``K1``, ``[pseudo_control_second]`` ``K2``).
-    Anything else goes to :func:`~flightsim.autopilots.coupling.parse_pseudo_control`.
+    Anything else goes to :func:`~flightsim.autopilots.pseudo_controls.parse_pseudo_control`.
     """
     extra = getattr(plant, "extra", {}) or {}
     named = {}
@@ -306,7 +300,7 @@ class SequentialResult:
                 "gain_margin": _num(gm),
                 "gain_margin_db": _num(_gm_db(gm)),
                 "gain_margin_rad_s": _num(wpc),
-                "loop_closed_loop_poles": _roots_list(roots),
+                "loop_closed_loop_poles": roots_list(roots),
                 "loop_stable": not rhp,
                 "note": self.loops_file.notes[k] if k < len(self.loops_file.notes) else "",
             })
@@ -337,9 +331,9 @@ class SequentialResult:
 
     def transmission_zeros(self) -> dict[str, list[list[float]]]:
         """Invariant zeros of the effector plant and, with a pseudo-control, of ``P K``."""
-        out = {"plant": _roots_list(transmission_zeros(self.design.plant))}
+        out = {"plant": roots_list(transmission_zeros(self.design.plant))}
         if self.design.pseudo_control is not None:
-            out["plant_times_K"] = _roots_list(
+            out["plant_times_K"] = roots_list(
                 transmission_zeros(self.design.pseudo_control.apply(self.design.plant)))
         return out
 

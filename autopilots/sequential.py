@@ -31,17 +31,9 @@ from typing import Any
 
 import control as ct
 import numpy as np
-from flightsim.autopilots.coupling import (
-    ROOT_TOL,
-    CouplingError,
-    CouplingNumerators,
-    Polynomial,
-    PseudoControl,
-    Rational,
-    _roots_list,
-    as_statespace,
-    effective_plant,
-)
+from flightsim.autopilots.coupling import CouplingError, CouplingNumerators, as_statespace, effective_plant
+from flightsim.autopilots.polynomial import ROOT_TOL, Polynomial, Rational, roots_list
+from flightsim.autopilots.pseudo_controls import PseudoControl
 
 
 class SequentialError(CouplingError):
@@ -49,7 +41,7 @@ class SequentialError(CouplingError):
 
 
 def compensator_rational(G: Any) -> Rational:
-    """A SISO compensator as a :class:`~flightsim.autopilots.coupling.Rational`.
+    """A SISO compensator as a :class:`~flightsim.autopilots.polynomial.Rational`.
 
     Parameters
     ----------
@@ -384,10 +376,10 @@ class SequentialDesign:
             self.pseudo_control.to_dict(),
             "effectors": list(self.plant.input_labels),
             "loops": [ld.to_dict() for ld in self.loops],
-            "closed_loop_poles": _roots_list(self.closed_loop_poles()),
-            "input_output_poles": _roots_list(self.input_output_poles()),
-            "hidden_modes": _roots_list(self.hidden_modes()),
-            "marginal_modes": _roots_list(self.marginal_modes()),
+            "closed_loop_poles": roots_list(self.closed_loop_poles()),
+            "input_output_poles": roots_list(self.input_output_poles()),
+            "hidden_modes": roots_list(self.hidden_modes()),
+            "marginal_modes": roots_list(self.marginal_modes()),
             "internally_stable": self.internally_stable,
             "stable": self.stable,
         }

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+from flightsim.autopilots.polynomial import as_roots, clean_roots, match_roots, monic, remove_roots
 
 #: Relative tolerance of exact pole-zero cancellation (see module docstring).
 CANCEL_TOL = 1e-6
@@ -41,52 +42,6 @@ SUM_CANCEL_TOL = 1e-10
 
 class TransferMatrixError(ValueError):
     """A rational function or transfer matrix operation got invalid input."""
-
-
-def _as_roots(values: Iterable[complex] | np.ndarray) -> np.ndarray:
-    r = np.asarray(list(values) if not isinstance(values, np.ndarray) else values, dtype=complex)
-    return r.reshape(-1)
-
-
-def _clean_roots(r: np.ndarray) -> np.ndarray:
-    """Make near-real roots real and sort, so that printing and matching are stable."""
-    r = np.array(r, dtype=complex)
-    small = np.abs(r.imag) <= 1e-9 * np.maximum(1.0, np.abs(r))
-    r[small] = r[small].real
-    order = np.lexsort((r.imag, r.real))
-    return r[order]
-
-
-def _poly(roots: np.ndarray) -> np.ndarray:
-    """Monic polynomial with the given roots, real coefficients, descending powers."""
-    if roots.size == 0:
-        return np.array([1.0])
-    return np.real(np.poly(roots))
-
-
-def _match(a: np.ndarray, b: np.ndarray, tol: float) -> tuple[list[int], list[int]]:
-    """Greedy pairing of entries of ``a`` and ``b`` closer than tol*max(1,|b|); index lists."""
-    used_b: set[int] = set()
-    ia, ib = [], []
-    if a.size == 0 or b.size == 0:
-        return ia, ib
-    for i, x in enumerate(a):
-        dist = np.abs(b - x)
-        for j in np.argsort(dist):
-            if j in used_b:
-                continue
-            if dist[j] <= tol * max(1.0, abs(b[j])):
-                used_b.add(int(j))
-                ia.append(i)
-                ib.append(int(j))
-            break
-    return ia, ib
-
-
-def _remove(r: np.ndarray, idx: Sequence[int]) -> np.ndarray:
-    keep = np.ones(r.size, dtype=bool)
-    keep[list(idx)] = False
-    return r[keep]
 
 
 @dataclass(frozen=True)
@@ -136,7 +91,7 @@ class Zpk:
         g = float(np.real(gain))
         if not math.isfinite(g):
             raise TransferMatrixError(f"gain must be finite, got {gain!r}")
-        z, p = _as_roots(zeros), _as_roots(poles)
+        z, p = as_roots(zeros), as_roots(poles)
         if not (np.all(np.isfinite(z)) and np.all(np.isfinite(p))):
             raise TransferMatrixError("zeros and poles must be finite numbers")
         for name, r in (("zeros", z), ("poles", p)):
@@ -144,8 +99,8 @@ class Zpk:
                 raise TransferMatrixError(f"{name} must come in conjugate pairs, got {r}")
         if g == 0.0:
             return cls(np.zeros(0, complex), np.zeros(0, complex), 0.0)
-        iz, ip = _match(z, p, tol)
-        return cls(_clean_roots(_remove(z, iz)), _clean_roots(_remove(p, ip)), g)
+        iz, ip = match_roots(z, p, tol)
+        return cls(clean_roots(remove_roots(z, iz)), clean_roots(remove_roots(p, ip)), g)
 
     @classmethod
     def const(cls, k: float) -> Zpk:
@@ -215,12 +170,12 @@ class Zpk:
     @property
     def num(self) -> np.ndarray:
         """Numerator coefficients, descending powers (leading coefficient = gain)."""
-        return self.gain * _poly(self.zeros)
+        return self.gain * monic(self.zeros)
 
     @property
     def den(self) -> np.ndarray:
         """Monic denominator coefficients, descending powers."""
-        return _poly(self.poles)
+        return monic(self.poles)
 
     @property
     def relative_degree(self) -> int:
@@ -294,12 +249,12 @@ class Zpk:
         if self.is_zero:
             return o
         # least common denominator: poles of self, plus those of o not matched in self
-        ia, ib = _match(self.poles, o.poles, CANCEL_TOL)
-        extra_for_self = _remove(o.poles, ib)   # factors self's numerator is multiplied by
-        extra_for_o = _remove(self.poles, ia)
+        ia, ib = match_roots(self.poles, o.poles, CANCEL_TOL)
+        extra_for_self = remove_roots(o.poles, ib)   # factors self's numerator is multiplied by
+        extra_for_o = remove_roots(self.poles, ia)
         lcd = np.concatenate([self.poles, extra_for_self])
-        t1 = self.gain * _poly(np.concatenate([self.zeros, extra_for_self]))
-        t2 = o.gain * _poly(np.concatenate([o.zeros, extra_for_o]))
+        t1 = self.gain * monic(np.concatenate([self.zeros, extra_for_self]))
+        t2 = o.gain * monic(np.concatenate([o.zeros, extra_for_o]))
         m = max(t1.size, t2.size)
         t1 = np.concatenate([np.zeros(m - t1.size), t1])
         t2 = np.concatenate([np.zeros(m - t2.size), t2])
@@ -332,7 +287,7 @@ class Zpk:
         c = np.concatenate([np.zeros(m - den.size), den]) + np.concatenate(
             [np.zeros(m - num.size), num])
         c = np.trim_zeros(c, "f")
-        return _clean_roots(np.roots(c)) if c.size > 1 else np.zeros(0, complex)
+        return clean_roots(np.roots(c)) if c.size > 1 else np.zeros(0, complex)
 
     # ----------------------------------------------------------- simplification
     def cancel(self, tol: float = CANCEL_TOL) -> Zpk:
@@ -406,7 +361,7 @@ class Zpk:
         """
         zz, pp, k = list(self.zeros), list(self.poles), self.gain
         for kind, want, have in (("zero", zeros, zz), ("pole", poles, pp)):
-            for w in _as_roots(want):
+            for w in as_roots(want):
                 targets = [w] if abs(w.imag) == 0 else [w, np.conj(w)]
                 for t in targets:
                     if not have:
@@ -485,7 +440,7 @@ class Zpk:
         def factors(roots: np.ndarray) -> tuple[list[str], float]:
             out: list[str] = []
             scale = 1.0
-            seen = _clean_roots(roots)
+            seen = clean_roots(roots)
             i = 0
             while i < seen.size:
                 r = seen[i]

@@ -33,7 +33,7 @@ import sys
 
 import control as ct
 import numpy as np
-from flightsim.autopilots.coupling import PseudoControl
+from flightsim.autopilots.pseudo_controls import PseudoControl
 from flightsim.scenarios._common import angle
 from flightsim.scenarios._sequential import SequentialScenario, roll_rate
 

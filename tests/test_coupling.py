@@ -16,6 +16,9 @@ import control as ct
 import numpy as np
 import pytest
 from flightsim.autopilots import coupling as cp
+from flightsim.autopilots import pairing
+from flightsim.autopilots import polynomial as poly
+from flightsim.autopilots import pseudo_controls as pseudo
 from flightsim.autopilots.plant import load_plant
 
 DATA = Path(__file__).parent / "data"
@@ -84,13 +87,13 @@ def harv():
 
 @pytest.fixture(scope="module")
 def harv_k1(harv):
-    return cp.parse_pseudo_control(PLANTS_DIR / "harv_hess.toml", 5)
+    return pseudo.parse_pseudo_control(PLANTS_DIR / "harv_hess.toml", 5)
 
 
 @pytest.fixture(scope="module")
 def harv_k2():
     data = load_plant(PLANTS_DIR / "harv_hess.toml").extra["pseudo_control_second"]
-    return cp.parse_pseudo_control(data, 5)
+    return pseudo.parse_pseudo_control(data, 5)
 
 
 # ------------------------------------------------------------------ AFTI F-16 (eqs 17-23)
@@ -213,7 +216,7 @@ def test_afti_effective_plant_sign_against_high_gain_closure(afti):
 
 
 def test_afti_pairing_recommendation(afti):
-    r = cp.pairing_analysis(afti)
+    r = pairing.pairing_analysis(afti)
     # Hess: close p with the aileron first (arbitrarily large crossover), then a_y with
     # the rudder, limited by the RHP transmission zero near 6.9 rad/s.
     assert r.recommendation.order == [(P_, DA), (AY, DR)]
@@ -320,7 +323,7 @@ def test_harv_second_K_elements(harv, harv_k2):
 
 
 def test_harv_pairing_recommendation(harv, harv_k1):
-    r = cp.pairing_analysis(harv, pseudo_control=harv_k1)
+    r = pairing.pairing_analysis(harv, pseudo_control=harv_k1)
     # Hess: first close beta with v1, then p with v2 with the beta loop closed.
     assert r.recommendation.order == [("beta", "v1"), ("p", "v2")]
     seq = {tuple(s.order): s for s in r.sequences}
@@ -339,15 +342,15 @@ def test_harv_pairing_recommendation(harv, harv_k1):
     assert r.sequences[1] is pv2
     assert seq[(("beta", "v1"), ("p", "v2"))].key() > pv2.key()
     # the ranking does not depend on the order the signals are listed in
-    rev = cp.pairing_analysis(harv, pseudo_control=harv_k1, outputs=["p", "beta"],
+    rev = pairing.pairing_analysis(harv, pseudo_control=harv_k1, outputs=["p", "beta"],
                               inputs=["v2", "v1"])
     assert rev.recommendation.order == [("beta", "v1"), ("p", "v2")]
 
 
 def test_harv_effector_subset_needs_square(harv):
     with pytest.raises(cp.NotSquareError, match="square"):
-        cp.pairing_analysis(harv)
-    r = cp.pairing_analysis(harv, inputs=["delta_A", "delta_R"])
+        pairing.pairing_analysis(harv)
+    r = pairing.pairing_analysis(harv, inputs=["delta_A", "delta_R"])
     assert r.inputs == ["delta_A", "delta_R"]
     assert r.check_error < 1e-9
 
@@ -395,20 +398,20 @@ def test_3x3_effective_plants_against_high_gain_closure():
     cof = np.linalg.inv(P).T * np.linalg.det(P)
     assert cp.effective_plant(cn, "y2", "u3")(0.5j) == pytest.approx(
         np.linalg.det(P) / cof[1, 2], rel=1e-8)
-    r = cp.pairing_analysis(g)
+    r = pairing.pairing_analysis(g)
     assert len(r.sequences) == 36
 
 
 def test_diagonal_plant_off_diagonal_pairings_are_infeasible(tmp_path):
     g = ct.ss(np.diag([-1.0, -2.0]), np.eye(2), np.eye(2), 0, inputs=["a", "b"],
               outputs=["x", "y"])
-    r = cp.pairing_analysis(g)
+    r = pairing.pairing_analysis(g)
     assert [s.feasible for s in r.sequences] == [True, True, False, False]
     assert r.recommendation.order == [("x", "a"), ("y", "b")]
     # y/a with x held by b does not exist (its cofactor P_12 is identically zero)
     assert {(y, u) for y, u, _, _ in r.effective_plants} == {("x", "a"), ("y", "b")}
     assert "identically zero" in r.summary()
-    assert len(cp.write_pngs(r, tmp_path)) == 3
+    assert len(pairing.write_pngs(r, tmp_path)) == 3
 
 
 def test_transfer_function_plant():
@@ -425,12 +428,12 @@ def test_transfer_function_plant():
 
 
 def test_polynomial_algebra():
-    p = cp.Polynomial.from_coeffs([0.0, 1e-20, 2.0, -4.0])
+    p = poly.Polynomial.from_coeffs([0.0, 1e-20, 2.0, -4.0])
     assert p.degree == 1 and p.gain == 2.0 and p.roots == pytest.approx([2.0])
-    q = p * cp.Polynomial(3.0, np.array([-1.0 + 0j]))
+    q = p * poly.Polynomial(3.0, np.array([-1.0 + 0j]))
     np.testing.assert_allclose(q.coeffs, [6.0, -6.0, -12.0])
     assert (q - q).degree == -1
-    r = cp.Rational(q, cp.Polynomial(1.0, np.array([-1.0 + 0j, -5.0 + 0j]))).reduced()
+    r = poly.Rational(q, poly.Polynomial(1.0, np.array([-1.0 + 0j, -5.0 + 0j]))).reduced()
     assert r.poles == pytest.approx([-5.0]) and r.gain == 6.0
 
 
@@ -439,22 +442,22 @@ def test_bad_inputs(afti, harv):
         cp.coupling_numerator(afti, ["q"], [DA])
     with pytest.raises(cp.NotSquareError):
         cp.coupling_numerator(afti, [P_, AY], [DA])
-    with pytest.raises(cp.PseudoControlError, match="rows"):
-        cp.parse_pseudo_control("1, 0; 0, 1", 5)
-    with pytest.raises(cp.PseudoControlError, match="neither a file nor a matrix"):
-        cp.parse_pseudo_control("one, two")
-    with pytest.raises(cp.PseudoControlError, match="no such"):
-        cp.parse_pseudo_control("missing.toml")
+    with pytest.raises(pseudo.PseudoControlError, match="rows"):
+        pseudo.parse_pseudo_control("1, 0; 0, 1", 5)
+    with pytest.raises(pseudo.PseudoControlError, match="neither a file nor a matrix"):
+        pseudo.parse_pseudo_control("one, two")
+    with pytest.raises(pseudo.PseudoControlError, match="no such"):
+        pseudo.parse_pseudo_control("missing.toml")
     with pytest.raises(cp.CouplingError, match="omega_max"):
-        cp.pairing_analysis(afti, omega_max=-1.0)
+        pairing.pairing_analysis(afti, omega_max=-1.0)
     singular = ct.ss([[-1.0]], [[1.0, 2.0]], [[1.0], [1.0]], 0, inputs=["a", "b"],
                      outputs=["x", "y"])
     with pytest.raises(cp.SingularPlantError):
-        cp.pairing_analysis(singular)
+        pairing.pairing_analysis(singular)
 
 
 def test_to_dict_summary_and_cli(afti, harv, tmp_path):
-    r = cp.pairing_analysis(afti)
+    r = pairing.pairing_analysis(afti)
     d = json.loads(json.dumps(r.to_dict()))
     for key in ("transmission_zeros", "coupling_numerators", "det_P", "effective_plants",
                 "pairings", "recommendation"):
@@ -467,11 +470,11 @@ def test_to_dict_summary_and_cli(afti, harv, tmp_path):
     assert "recommendation: close p_deg_s with delta_a_deg first" in r.summary()
 
     parser = argparse.ArgumentParser()
-    cp.add_arguments(parser)
+    pairing.add_arguments(parser)
     args = parser.parse_args(["--pseudo-control", "0,0.6; 0,1; 1,0; 0,0.6; 0.6,0",
                               "--png", str(tmp_path)])
-    res = cp.run(harv, args)
+    res = pairing.run(harv, args)
     assert res.recommendation.order == [("beta", "v1"), ("p", "v2")]
     assert len(res.png_files) == 3 and all(Path(f).stat().st_size > 1000 for f in res.png_files)
     args = parser.parse_args(["--outputs", "p", "--inputs", "delta_A"])
-    assert cp.run(harv, args).recommendation.order == [("p", "delta_A")]
+    assert pairing.run(harv, args).recommendation.order == [("p", "delta_A")]

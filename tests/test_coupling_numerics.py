@@ -25,6 +25,8 @@ import control as ct
 import numpy as np
 import pytest
 from flightsim.autopilots import coupling as cp
+from flightsim.autopilots import pairing
+from flightsim.autopilots import polynomial as poly
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -109,7 +111,7 @@ def tf_plant(num, den) -> ct.TransferFunction:
     return ct.tf(num, den, inputs=us, outputs=ys)
 
 
-def assert_polynomial(got: cp.Polynomial, want: list[float], radius: float, rel: float = 1e-8):
+def assert_polynomial(got: poly.Polynomial, want: list[float], radius: float, rel: float = 1e-8):
     """Same degree, same leading coefficient, same values on a circle around every root."""
     want = strip(want)
     scale = max(abs(x) for x in want)
@@ -169,7 +171,7 @@ def test_seed_plant_no_transmission_zeros():
     assert cn.full().degree == 0 and cn.full().gain == pytest.approx(2.0, rel=1e-12)
     assert cn.det_P().zeros.size == 0
     # and the pairing analysis reports none (it printed "transmission zeros: 4.9237e+14")
-    r = cp.pairing_analysis(tf_plant(num, den))
+    r = pairing.pairing_analysis(tf_plant(num, den))
     assert cp.transmission_zeros(tf_plant(num, den)).size == 0
     assert r.transmission_zeros.size == 0 and "transmission zeros: none" in r.summary()
 

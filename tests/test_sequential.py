@@ -15,6 +15,7 @@ import control as ct
 import numpy as np
 import pytest
 from flightsim.autopilots import coupling as cp
+from flightsim.autopilots import pseudo_controls as pseudo
 from flightsim.autopilots import sequential as sq
 from flightsim.autopilots.plant import load_plant
 
@@ -49,7 +50,7 @@ def harv():
 
 @pytest.fixture(scope="module")
 def harv_design(harv):
-    K = cp.parse_pseudo_control(PLANTS_DIR / "harv_hess.toml", 5)
+    K = pseudo.parse_pseudo_control(PLANTS_DIR / "harv_hess.toml", 5)
     return sq.sequential_loop_closure(harv, [("beta", "v1", G_BETA), ("p", "v2", G_P)],
                                       pseudo_control=K)
 
@@ -103,7 +104,7 @@ def test_afti_printed_G1_sign_is_unstable(afti):
 
 
 def test_mcruer_rule_matches_state_space_interconnection(afti, harv):
-    K = cp.parse_pseudo_control(PLANTS_DIR / "harv_hess.toml", 5)
+    K = pseudo.parse_pseudo_control(PLANTS_DIR / "harv_hess.toml", 5)
     cases = [(afti, AY, DR, [(P_, DA, G1)]), (afti, P_, DR, [(AY, DA, G2)]),
              (K.apply(harv), "p", "v2", [("beta", "v1", G_BETA)])]
     for g, y, u, closed in cases:

@@ -47,7 +47,7 @@ _PLUGGED = ("flightsim.cli.trim", "flightsim.cli.jsbsim", "flightsim.cli.fly", "
 _DESIGNS = (
     ("falb-wolovich", "flightsim.autopilots.falb_wolovich"),
     ("boksenbom-hood", "flightsim.autopilots.boksenbom_hood"),
-    ("pairing", "flightsim.autopilots.coupling"),
+    ("pairing", "flightsim.autopilots.pairing"),
     ("sequential", "flightsim.autopilots.loops"),
     ("closed-loop", "flightsim.autopilots.closed_loop"),
 )
