@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.earth import (
     PLANETS,
     Planet,
@@ -19,7 +20,6 @@ from flightsim.core.earth import (
     gravitation_ecef,
     gravity_ecef,
 )
-from flightsim.core.model import Aircraft
 from flightsim.core.params import Environment, build, evaluate
 from flightsim.core.simulate import simulate
 from flightsim.core.state import (

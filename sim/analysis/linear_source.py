@@ -180,7 +180,7 @@ class MassGeometry:
 
     @classmethod
     def from_aircraft(cls, aircraft) -> MassGeometry:
-        """From a :class:`flightsim.core.model.Aircraft` (refuses Ixy, Iyz: not symmetric)."""
+        """From a :class:`flightsim.core.aircraft.Aircraft` (refuses Ixy, Iyz: not symmetric)."""
         J = np.asarray(aircraft.inertia, dtype=float)
         if abs(J[0, 1]) > 0 or abs(J[1, 2]) > 0:
             raise IdentificationError(f"{aircraft.name}: the converter needs a symmetric aircraft "

@@ -154,7 +154,7 @@ def darcy_form(lm, aircraft) -> SeedForm:
     ----------
     lm : flightsim.analysis.linearize.LinearModel
         States (v_p, alpha, theta_w, q), inputs including throttle and elevator.
-    aircraft : flightsim.core.model.Aircraft
+    aircraft : flightsim.core.aircraft.Aircraft
         For C_m_alphadot, S, cbar, Iyy (K_qalphadot).
     """
     pr = _printed()["darcy"]

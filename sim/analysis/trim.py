@@ -40,8 +40,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3, atmosphere
-from flightsim.core.model import Aircraft
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.state import body_velocity, dcm_from_quaternion, make_state, quaternion_from_euler
 from flightsim.core.units import DEG, KT_TO_FT_S

@@ -27,7 +27,7 @@ def level_trim_constants(aircraft, point: FlightPoint, *, elevator: str = "eleva
 
     Parameters
     ----------
-    aircraft : flightsim.core.model.Aircraft
+    aircraft : flightsim.core.aircraft.Aircraft
         Stability-axis aerodynamics without tables; engines along body x at the CG height.
     point : FlightPoint
         The target (V, density, alpha, gamma).

@@ -45,9 +45,9 @@ import scipy.linalg
 from flightsim.autopilots.base import Autopilot, DiscreteLaw, OperatingPoint
 from flightsim.closedloop.profiles import Profile, as_profile, sample
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.integrate import STATUS as _RK_STATUS
 from flightsim.core.integrate import _check, envelope_vector, make_work, rk4_step
-from flightsim.core.model import Aircraft
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.simulate import FlightInterrupted, FlightLog
 from flightsim.core.units import wrap_angle

@@ -1,20 +1,13 @@
 """Aircraft as data: the TOML format of ``aircraft/README.md``, read and checked.
 
-:func:`load_aircraft` turns a file into an :class:`Aircraft` in internal units
-(ft, slug, s, rad, lbf). Every problem is an :class:`AircraftFileError` whose
-message names the file, the key and what was expected.
-
-An aircraft may take its aerodynamic coefficients and its thrust from DAVE-ML files
-(``[daveml.aero]``, ``[daveml.propulsion]``): the loader reads them, checks the mapping of
-every DAVE-ML input to a kernel signal (with units) and of each output to a coefficient or a
-thrust component, and compiles them into one tape (:mod:`flightsim.daveml.tape`) that the
-dynamics kernel runs.
+:func:`load_aircraft` turns a file into an :class:`~flightsim.core.aircraft.Aircraft` in internal
+units; every problem is an :class:`AircraftFileError` whose message names the file, the key and
+what was expected. The ``[daveml]`` tables are read by :mod:`flightsim.core.aircraft_daveml`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -22,9 +15,9 @@ from typing import Any
 import numpy as np
 from flightsim import validation as V
 from flightsim.core import aircraft_checks as checks
-from flightsim.core.units import G0_FT_S2, UNITS, kind_of
-from flightsim.daveml.parse import DaveMLError, DaveMLModel, load_daveml
-from flightsim.daveml.tape import Tape, TapeError, TapePart, compile_tape, required_inputs
+from flightsim.core.aircraft import COEFFICIENTS, Actuator, Aircraft, Control, Engine, Quantity, Sensor, Table
+from flightsim.core.aircraft_daveml import read_daveml
+from flightsim.core.units import UNITS, kind_of
 
 FORMAT = "flightsim-aircraft-1"
 
@@ -41,12 +34,6 @@ AERO_VARIABLES = (
     "mach",
     "altitude",
 )
-#: coefficients by aerodynamic axes, in the order the kernel stores them
-COEFFICIENTS = {
-    "stability": ("CD", "CY", "CL", "Cl", "Cm", "Cn"),
-    "wind": ("CD", "CY", "CL", "Cl", "Cm", "Cn"),
-    "body": ("CX", "CY", "CZ", "Cl", "Cm", "Cn"),
-}
 #: the unit kind expected of a linear term's derivative, by variable
 _TERM_KIND = {
     "const": "dimensionless",
@@ -81,358 +68,11 @@ SENSOR_SIGNALS = (
 )
 
 
-#: kernel signals a DAVE-ML input may read (besides control positions), with their unit kind
-DAVEML_SIGNALS = {
-    "V": "speed",
-    "alpha": "angle",
-    "beta": "angle",
-    "p": "angular rate",
-    "q": "angular rate",
-    "r": "angular rate",
-    "p_e": "angular rate",
-    "q_e": "angular rate",
-    "r_e": "angular rate",
-    "h": "length",
-    "mach": "dimensionless",
-    "qbar": "pressure",
-}
-#: DAVE-ML propulsion outputs the kernel takes: body-axis force and moment
-DAVEML_THRUST = ("Fx", "Fy", "Fz", "L", "M", "N")
-#: unit spellings of DAVE-ML files (AIAA S-119 style) and the flightsim unit they mean
-DAVEML_UNITS = {"ft_s": "ft/s", "m_s": "m/s", "kts": "kt", "deg": "deg", "rad": "rad",
-                "deg_s": "deg/s", "rad_s": "rad/s", "ft": "ft", "m": "m", "ft2": "ft^2", "m2": "m^2",
-                "nd": "1", "pct": "percent", "lbf": "lbf", "ftlbf": "ft*lbf", "lbf_ft": "ft*lbf",
-                "ft_lbf": "ft*lbf", "lbf_ft2": "psf", "psf": "psf"}
-#: a dimensionless signal read in percent (a throttle 0..1 as a power lever 0..100 %)
-PERCENT = 0.01
-# AIAA standard names of the reference geometry, checked against [geometry] when a model has them
-_DAVEML_GEOMETRY = {"referenceWingArea": ("S", "ft^2"), "referenceWingSpan": ("b", "ft"),
-                    "referenceWingChord": ("cbar", "ft")}
-
-
 class AircraftFileError(ValueError):
     """An aircraft file is malformed; the message names the file, the key and what was expected."""
 
 
-@dataclass(frozen=True)
-class Quantity:
-    """A number as written in an aircraft file, with its internal value.
-
-    Attributes
-    ----------
-    value : float or numpy.ndarray
-        The value in internal units (ft, slug, s, rad, lbf).
-    unit : str
-        The unit it was written in.
-    source : str
-        Where it comes from, or ``assumed: <reason>``.
-    raw : float or list
-        The value as written.
-    """
-
-    value: Any
-    unit: str
-    source: str
-    raw: Any = None
-
-
-@dataclass(frozen=True)
-class Actuator:
-    """An effector's actuator: first or second order, with a rate limit.
-
-    Attributes
-    ----------
-    order : int
-        1 (lag ``time_constant``) or 2 (``natural_frequency``, ``damping``).
-    time_constant : float
-        s, for order 1.
-    natural_frequency : float
-        rad/s, for order 2.
-    damping : float
-        Damping ratio, for order 2.
-    rate_limit : float
-        Rate limit in the effector's unit per second (``inf`` when none).
-    """
-
-    order: int
-    time_constant: float = 0.0
-    natural_frequency: float = 0.0
-    damping: float = 0.0
-    rate_limit: float = math.inf
-
-
-@dataclass(frozen=True)
-class Control:
-    """An effector input (a surface or a throttle).
-
-    Attributes
-    ----------
-    name : str
-        The control's name, also the aerodynamic variable of its deflection.
-    kind : str
-        ``"surface"`` (internal unit rad) or ``"throttle"`` (dimensionless).
-    min, max : float
-        Position limits (internal units).
-    actuator : Actuator or None
-        Its actuator; None means it follows its command at once.
-    """
-
-    name: str
-    kind: str
-    min: float
-    max: float
-    actuator: Actuator | None = None
-
-
-@dataclass(frozen=True)
-class Table:
-    """A nonlinear aerodynamic term: a 1-D or 2-D table added to a coefficient.
-
-    Attributes
-    ----------
-    coefficient : str
-        The coefficient it adds to.
-    inputs : tuple of str
-        One or two variables.
-    breakpoints : tuple of numpy.ndarray
-        Breakpoints in internal units, strictly increasing.
-    values : numpy.ndarray
-        Values, shape ``(len(bp0),)`` or ``(len(bp0), len(bp1))``.
-    multiplier : str or None
-        A variable the table value multiplies, or None.
-    source : str
-        Where the table comes from.
-    """
-
-    coefficient: str
-    inputs: tuple[str, ...]
-    breakpoints: tuple[np.ndarray, ...]
-    values: np.ndarray
-    multiplier: str | None
-    source: str
-
-
-@dataclass(frozen=True)
-class Engine:
-    """A thrust-producing engine following one throttle control.
-
-    Attributes
-    ----------
-    name : str
-    throttle : str
-        The throttle control it follows.
-    time_constant : float
-        First-order engine lag, s (0 for none).
-    thrust_idle, thrust_per_throttle : float
-        lbf at throttle 0, and per unit throttle.
-    density_exponent : float
-        Thrust scales with (rho / rho_SL) ** n.
-    mach_slope : float
-        Thrust scales with 1 + mach_slope * Mach.
-    direction : numpy.ndarray
-        Unit thrust axis in body axes.
-    position : numpy.ndarray
-        Thrust point in body axes, ft (same reference as the CG).
-    """
-
-    name: str
-    throttle: str
-    time_constant: float
-    thrust_idle: float
-    thrust_per_throttle: float
-    density_exponent: float
-    mach_slope: float
-    direction: np.ndarray
-    position: np.ndarray
-
-
-@dataclass(frozen=True)
-class Sensor:
-    """A first-order transducer on a named signal.
-
-    Attributes
-    ----------
-    name : str
-    signal : str
-        One of :data:`SENSOR_SIGNALS`.
-    time_constant : float
-        s (0 means no lag).
-    noise_std, bias : float
-        In the signal's internal unit.
-    """
-
-    name: str
-    signal: str
-    time_constant: float
-    noise_std: float = 0.0
-    bias: float = 0.0
-
-
-@dataclass(frozen=True)
-class DaveMLInput:
-    """How one DAVE-ML input is fed: a kernel signal, converted to the file's unit.
-
-    Attributes
-    ----------
-    name : str
-        The DAVE-ML input (name or varID, as the aircraft file writes it).
-    signal : str
-        A key of :data:`DAVEML_SIGNALS` or a control name.
-    unit : str
-        The unit the file wants (a flightsim unit, or ``percent``).
-    scale : float
-        Internal value times ``scale`` is the value in ``unit``.
-    """
-
-    name: str
-    signal: str
-    unit: str
-    scale: float
-
-
-@dataclass(frozen=True)
-class DaveMLFile:
-    """One ``[daveml.aero]`` or ``[daveml.propulsion]`` table.
-
-    Attributes
-    ----------
-    role : str
-        ``"aero"`` (outputs: coefficients) or ``"propulsion"`` (outputs: thrust force and
-        moment, body axes, about the aero reference point).
-    file : str
-        The DAVE-ML file, resolved.
-    source : str
-        Where it comes from.
-    inputs : tuple of DaveMLInput
-    outputs : tuple of (str, str)
-        ``(destination, DAVE-ML variable)``: a coefficient name of the aircraft's aero axes,
-        or one of :data:`DAVEML_THRUST`.
-    model : DaveMLModel
-        The loaded file.
-    """
-
-    role: str
-    file: str
-    source: str
-    inputs: tuple[DaveMLInput, ...]
-    outputs: tuple[tuple[str, str], ...]
-    model: DaveMLModel = field(compare=False, repr=False)
-
-
-@dataclass(frozen=True)
-class DaveML:
-    """An aircraft's DAVE-ML models and their compiled tape (inputs and outputs in file order).
-
-    Attributes
-    ----------
-    files : tuple of DaveMLFile
-    tape : Tape
-        One tape for all files: its inputs and outputs are the files', concatenated.
-    """
-
-    files: tuple[DaveMLFile, ...]
-    tape: Tape = field(compare=False, repr=False)
-
-
-@dataclass
-class Aircraft:
-    """An aircraft in internal units, as read from its file.
-
-    Attributes
-    ----------
-    name, description : str
-    path : str
-        The file it was read from.
-    mass : float
-        slug.
-    inertia : numpy.ndarray
-        3x3 inertia tensor about the CG in body axes, slug ft^2.
-    cg, aero_ref : numpy.ndarray
-        Body-axis positions, ft.
-    S, b, cbar : float
-        Reference area (ft^2), span and mean chord (ft).
-    controls : dict of str to Control
-        In file order; this is the order of the input vector.
-    aero_axes : str
-        ``"stability"``, ``"wind"`` or ``"body"``.
-    terms : dict
-        ``{coefficient: {variable: derivative}}`` in internal units.
-    tables : list of Table
-    polar : tuple or None
-        ``(CD0, k, CL_min_drag)``.
-    engines : list of Engine
-    sensors : dict of str to Sensor
-    envelope : dict of str to float
-    reference : dict of str to Quantity
-    quantities : dict of str to Quantity
-        Every quantity of the file by its dotted key, with its source.
-    daveml : DaveML or None
-        Coefficients and thrust from DAVE-ML files (added to the terms, tables and engines).
-    """
-
-    name: str
-    description: str
-    path: str
-    mass: float
-    inertia: np.ndarray
-    cg: np.ndarray
-    aero_ref: np.ndarray
-    S: float
-    b: float
-    cbar: float
-    controls: dict[str, Control]
-    aero_axes: str
-    terms: dict[str, dict[str, float]]
-    tables: list[Table]
-    polar: tuple[float, float, float] | None
-    engines: list[Engine]
-    sensors: dict[str, Sensor]
-    envelope: dict[str, float] = field(default_factory=dict)
-    reference: dict[str, Quantity] = field(default_factory=dict)
-    quantities: dict[str, Quantity] = field(default_factory=dict)
-    daveml: DaveML | None = None
-
-    @property
-    def control_names(self) -> list[str]:
-        """Names of the inputs, in input-vector order."""
-        return list(self.controls)
-
-    @property
-    def weight_lbf(self) -> float:
-        """Weight at standard gravity, lbf."""
-        return self.mass * G0_FT_S2
-
-    def to_dict(self) -> dict:
-        """A plain-data summary in the file's units, with sources."""
-        return {
-            "name": self.name,
-            "description": self.description,
-            "path": self.path,
-            "aero_axes": self.aero_axes,
-            "controls": {
-                c.name: {
-                    "kind": c.kind,
-                    "min": c.min,
-                    "max": c.max,
-                    "actuator": None if c.actuator is None else vars(c.actuator),
-                }
-                for c in self.controls.values()
-            },
-            "engines": [e.name for e in self.engines],
-            "daveml": None if self.daveml is None else {
-                f.role: {"file": f.file, "source": f.source,
-                         "inputs": {i.name: {"signal": i.signal, "unit": i.unit} for i in f.inputs},
-                         "outputs": dict(f.outputs)}
-                for f in self.daveml.files},
-            "sensors": {s.name: s.signal for s in self.sensors.values()},
-            "quantities": {
-                k: {"value": q.raw, "unit": q.unit, "source": q.source}
-                for k, q in self.quantities.items()
-            },
-        }
-
-
-class _Reader:
+class AircraftReader:
     """Reads one file's tables with error messages that name the file and key."""
 
     def __init__(self, path: str):
@@ -539,7 +179,7 @@ _TOP_KEYS = {
 }
 
 
-def _read_mass(r: _Reader, data: dict) -> tuple[float, np.ndarray, np.ndarray]:
+def _read_mass(r: AircraftReader, data: dict) -> tuple[float, np.ndarray, np.ndarray]:
     m = r.table(data, "mass")
     r.check_keys(m, "mass.", {"mass", "Ixx", "Iyy", "Izz", "Ixz", "Ixy", "Iyz", "cg"})
     mass = r.quantity(m, "mass", ("mass",), "mass.mass")
@@ -566,7 +206,7 @@ def _read_mass(r: _Reader, data: dict) -> tuple[float, np.ndarray, np.ndarray]:
     return mass, inertia, cg
 
 
-def _read_actuator(r: _Reader, a: Any, key: str) -> Actuator:
+def _read_actuator(r: AircraftReader, a: Any, key: str) -> Actuator:
     if not isinstance(a, dict):
         raise r.fail(key, "expected a table { order, time_constant | natural_frequency, damping, "
                           "rate_limit }")
@@ -591,7 +231,7 @@ def _read_actuator(r: _Reader, a: Any, key: str) -> Actuator:
     return Actuator(order=2, natural_frequency=wn, damping=zeta, rate_limit=rate)
 
 
-def _read_controls(r: _Reader, data: dict) -> dict[str, Control]:
+def _read_controls(r: AircraftReader, data: dict) -> dict[str, Control]:
     cs = r.table(data, "controls")
     if not cs:
         raise r.fail("controls", "expected at least one control")
@@ -614,7 +254,7 @@ def _read_controls(r: _Reader, data: dict) -> dict[str, Control]:
     return out
 
 
-def _read_breakpoints(r: _Reader, raw: Any, unit: str, key: str, var: str, controls) -> np.ndarray:
+def _read_breakpoints(r: AircraftReader, raw: Any, unit: str, key: str, var: str, controls) -> np.ndarray:
     if var in _TABLE_INPUT_KIND:
         want = _TABLE_INPUT_KIND[var]
     else:
@@ -635,7 +275,7 @@ def _read_breakpoints(r: _Reader, raw: Any, unit: str, key: str, var: str, contr
     return bp
 
 
-def _read_table(r: _Reader, t: Any, coef: str, idx: int, controls) -> Table:
+def _read_table(r: AircraftReader, t: Any, coef: str, idx: int, controls) -> Table:
     key = f"aero.{coef}.tables[{idx}]"
     if not isinstance(t, dict):
         raise r.fail(key, "expected a table")
@@ -672,7 +312,7 @@ def _read_table(r: _Reader, t: Any, coef: str, idx: int, controls) -> Table:
     return Table(coef, tuple(inputs), bp, vals, mult, src)
 
 
-def _read_aero(r: _Reader, data: dict, controls: dict[str, Control]):
+def _read_aero(r: AircraftReader, data: dict, controls: dict[str, Control]):
     a = r.table(data, "aero")
     axes = V.choice(a.get("axes"), COEFFICIENTS, r.path, "aero.axes", AircraftFileError)
     names = COEFFICIENTS[axes]
@@ -711,7 +351,7 @@ def _read_aero(r: _Reader, data: dict, controls: dict[str, Control]):
     return axes, terms, tables, polar
 
 
-def _read_engines(r: _Reader, data: dict, controls: dict[str, Control]) -> list[Engine]:
+def _read_engines(r: AircraftReader, data: dict, controls: dict[str, Control]) -> list[Engine]:
     es = data.get("engines", [])
     if not isinstance(es, list):
         raise r.fail("engines", "expected an array of tables ([[engines]])")
@@ -767,7 +407,7 @@ _SIGNAL_KIND = {
 }
 
 
-def _read_sensors(r: _Reader, data: dict) -> dict[str, Sensor]:
+def _read_sensors(r: AircraftReader, data: dict) -> dict[str, Sensor]:
     ss = r.table(data, "sensors", required=False)
     out = {}
     for name, s in ss.items():
@@ -784,151 +424,6 @@ def _read_sensors(r: _Reader, data: dict) -> dict[str, Sensor]:
         bias = r.quantity(s, "bias", kinds, f"{key}.bias", required=False, default=0.0)
         out[name] = Sensor(name=name, signal=sig, time_constant=tau, noise_std=noise, bias=bias)
     return out
-
-
-def _daveml_base(path: str) -> Path:
-    """The folder DAVE-ML paths are relative to: the aircraft file's (the shipped aircraft's
-    for data that names no file)."""
-    return aircraft_dir().resolve() if path == "<dict>" else Path(path).resolve().parent
-
-
-def _read_daveml_file(r: _Reader, t: Any, role: str, base: Path, axes: str,
-                      controls: dict[str, Control], geometry: dict[str, float]) -> DaveMLFile:
-    key = f"daveml.{role}"
-    if not isinstance(t, dict):
-        raise r.fail(key, "expected a table { file, source, inputs, outputs }")
-    r.check_keys(t, f"{key}.", {"file", "source", "inputs", "outputs"},
-                 {"file", "source", "inputs", "outputs"})
-    f = t["file"]
-    if not isinstance(f, str) or not f.strip() or "\0" in f:
-        raise r.fail(f"{key}.file", "expected the path of a DAVE-ML file (relative to the aircraft "
-                                    f"file's folder), found {V.describe(f)}")
-    # data names files only inside its own folder: no absolute path, no way out through '..'
-    # or a link (issue 16: a file must not reach outside unless the user passes the path)
-    if Path(f).is_absolute():
-        raise r.fail(f"{key}.file", f"expected a path relative to the aircraft file's folder {base}, "
-                                    f"found the absolute path {f!r}")
-    fp = (base / f).resolve()
-    if not fp.is_relative_to(base):
-        raise r.fail(f"{key}.file", f"expected a file inside the aircraft file's folder {base}, "
-                                    f"found {f!r}, which resolves to {fp}")
-    if not fp.is_file():
-        raise r.fail(f"{key}.file", f"no such file {fp}; expected a DAVE-ML file")
-    try:
-        model = load_daveml(fp)
-    except (DaveMLError, OSError) as exc:
-        raise r.fail(f"{key}.file", f"not a usable DAVE-ML model: {exc}") from None
-    src = t["source"]
-    if not isinstance(src, str) or not src.strip():
-        raise r.fail(f"{key}.source", "missing; every model must say where it comes from")
-    name = fp.name
-    inputs_t, outputs_t = t["inputs"], t["outputs"]
-    if not isinstance(inputs_t, dict):
-        raise r.fail(f"{key}.inputs", "expected a table: DAVE-ML input = { signal, unit }")
-    if not isinstance(outputs_t, dict) or not outputs_t:
-        raise r.fail(f"{key}.outputs", "expected a table: destination = \"DAVE-ML variable\"")
-    dml_inputs = [s.name for s in model.inputs]
-    signals = [*DAVEML_SIGNALS, *controls]
-    inputs: list[DaveMLInput] = []
-    seen: dict[str, str] = {}
-    for iname, spec in inputs_t.items():
-        ikey = f"{key}.inputs.{iname}"
-        try:
-            vid = model.var_id(iname)
-        except DaveMLError:
-            raise r.fail(ikey, f"not a variable of {name}; its inputs are {dml_inputs}") from None
-        v = model.variables[vid]
-        if v.kind != "input":
-            raise r.fail(ikey, f"a {v.kind} variable of {name}, not an input; its inputs are "
-                               f"{dml_inputs}")
-        if vid in seen:
-            raise r.fail(ikey, f"the same DAVE-ML input as {seen[vid]!r}")
-        seen[vid] = iname
-        if not isinstance(spec, dict):
-            raise r.fail(ikey, "expected { signal, unit }")
-        r.check_keys(spec, f"{ikey}.", {"signal", "unit"}, {"signal", "unit"})
-        sig = spec["signal"]
-        if not isinstance(sig, str):
-            raise r.fail(f"{ikey}.signal", f"expected one of {', '.join(signals)}, found "
-                                           f"{V.describe(sig)}")
-        if sig in DAVEML_SIGNALS:
-            kind = DAVEML_SIGNALS[sig]
-        elif sig in controls:
-            kind = "angle" if controls[sig].kind == "surface" else "dimensionless"
-        else:
-            raise r.fail(f"{ikey}.signal", f"expected one of {', '.join(signals)}, got {sig!r}")
-        unit = spec["unit"]
-        if unit == "percent" and kind == "dimensionless":
-            factor = PERCENT
-        elif isinstance(unit, str) and kind_of(unit) == kind:
-            factor = UNITS[unit][1]
-        else:
-            extra = " or 'percent'" if kind == "dimensionless" else ""
-            raise r.fail(f"{ikey}.unit", f"signal {sig} is of kind {kind!r}: expected a unit of that "
-                                         f"kind{extra}, got {unit!r}")
-        declared = DAVEML_UNITS.get(v.units)
-        if declared is None:
-            raise r.fail(f"{ikey}.unit", f"{name} declares {v.name} in {v.units!r}, which flightsim "
-                                         f"cannot check; known DAVE-ML units: {', '.join(DAVEML_UNITS)}")
-        if declared != unit:
-            raise r.fail(f"{ikey}.unit", f"{name} declares {v.name} in {v.units!r}: expected unit "
-                                         f"{declared!r}, got {unit!r}")
-        inputs.append(DaveMLInput(iname, sig, unit, 1.0 / factor))
-    allowed = COEFFICIENTS[axes] if role == "aero" else DAVEML_THRUST
-    outputs = []
-    for dest, var in outputs_t.items():
-        okey = f"{key}.outputs.{dest}"
-        if dest not in allowed:
-            what = f"a coefficient of {axes} axes" if role == "aero" else "a body-axis thrust component"
-            raise r.fail(okey, f"unknown destination; expected {what}: {', '.join(allowed)}")
-        if not isinstance(var, str):
-            raise r.fail(okey, f"expected the name or varID of a variable of {name}")
-        try:
-            vid = model.var_id(var)
-        except DaveMLError:
-            raise r.fail(okey, f"{var!r} is not a variable of {name}; its outputs are "
-                               f"{[s.name for s in model.outputs]}") from None
-        v = model.variables[vid]
-        want = "1" if role == "aero" else ("lbf" if dest in ("Fx", "Fy", "Fz") else "ft*lbf")
-        if DAVEML_UNITS.get(v.units) != want:
-            raise r.fail(okey, f"{name} gives {v.name} in {v.units!r}; expected {want!r}")
-        outputs.append((dest, var))
-    try:
-        need = required_inputs(model, [o[1] for o in outputs])
-    except TapeError as exc:
-        raise r.fail(f"{key}.outputs", str(exc)) from None
-    missing = [model.variables[k].name for k in need if k not in seen]
-    if missing:
-        raise r.fail(f"{key}.inputs", f"the outputs need the input(s) {missing} of {name}; map each "
-                                      "to { signal, unit }")
-    for std, (gkey, gunit) in _DAVEML_GEOMETRY.items():
-        ids = [k for k, v in model.variables.items() if v.name == std and v.kind == "constant"]
-        if len(ids) == 1 and DAVEML_UNITS.get(model.variables[ids[0]].units) == gunit:
-            theirs = model.constants[ids[0]]
-            ours = geometry[gkey]
-            if abs(ours - theirs) > 1e-9 * abs(theirs):
-                raise r.fail(f"geometry.{gkey}", f"{ours:.10g} {gunit} differs from {name}'s {std} = "
-                                                 f"{theirs:.10g}; expected the same reference geometry")
-    return DaveMLFile(role, str(fp), src, tuple(inputs), tuple(outputs), model)
-
-
-def _read_daveml(r: _Reader, data: dict, axes: str, controls: dict[str, Control],
-                 geometry: dict[str, float]) -> DaveML | None:
-    if "daveml" not in data:
-        return None
-    d = r.table(data, "daveml")
-    r.check_keys(d, "daveml.", {"aero", "propulsion"})
-    if not d:
-        raise r.fail("daveml", "expected [daveml.aero] and/or [daveml.propulsion]")
-    base = _daveml_base(r.path)
-    files = tuple(_read_daveml_file(r, d[role], role, base, axes, controls, geometry)
-                  for role in ("aero", "propulsion") if role in d)
-    try:
-        tape = compile_tape([TapePart(f.model, [i.name for i in f.inputs], [o[1] for o in f.outputs],
-                                      [i.scale for i in f.inputs]) for f in files])
-    except TapeError as exc:
-        raise r.fail("daveml", f"cannot compile the DAVE-ML models: {exc}") from None
-    return DaveML(files, tape)
 
 
 _ENVELOPE_KIND = {"alpha_min": "angle", "alpha_max": "angle", "beta_max": "angle", "V_min": "speed",
@@ -970,7 +465,7 @@ def aircraft_from_dict(data: dict, path: str = "<dict>") -> Aircraft:
 
 
 def _aircraft_from_dict(data: dict, path: str) -> Aircraft:
-    r = _Reader(path)
+    r = AircraftReader(path)
     r.check_keys(data, "", _TOP_KEYS, ("format", "name", "mass", "geometry", "controls", "aero"))
     if data["format"] != FORMAT:
         raise r.fail("format", f"expected {FORMAT!r}, found {V.describe(data['format'])}")
@@ -994,7 +489,7 @@ def _aircraft_from_dict(data: dict, path: str) -> Aircraft:
         raise r.fail("aero.CD.polar", "a drag polar needs stability or wind axes (CL and CD)")
     engines = _read_engines(r, data, controls)
     sensors = _read_sensors(r, data)
-    daveml = _read_daveml(r, data, axes, controls, {"S": S, "b": b, "cbar": cbar})
+    daveml = read_daveml(r, data, axes, controls, {"S": S, "b": b, "cbar": cbar}, _daveml_base(r.path))
     env_t = r.table(data, "envelope", required=False)
     r.check_keys(env_t, "envelope.", set(_ENVELOPE_KIND))
     envelope = {k: r.quantity(env_t, k, (_ENVELOPE_KIND[k],), f"envelope.{k}") for k in env_t}
@@ -1031,6 +526,12 @@ def _aircraft_from_dict(data: dict, path: str) -> Aircraft:
     )
     checks.check_consistency(ac, path, AircraftFileError)
     return ac
+
+
+def _daveml_base(path: str) -> Path:
+    """The folder DAVE-ML paths are relative to: the aircraft file's (the shipped aircraft's
+    for data that names no file)."""
+    return aircraft_dir().resolve() if path == "<dict>" else Path(path).resolve().parent
 
 
 def aircraft_dir() -> Path:

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import DAVEML_THRUST, Aircraft
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3
 from flightsim.core.earth import PLANETS, Planet, PlanetError
-from flightsim.core.model import DAVEML_THRUST, Aircraft
 from flightsim.core.units import G0_FT_S2
 from flightsim.daveml.tape import H_NREG
 

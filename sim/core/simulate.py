@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 from flightsim.core import integrate
-from flightsim.core.model import Aircraft
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.params import Environment, Params, build
 from flightsim.core.state import controls_vector
 from flightsim.validation import check_log_size

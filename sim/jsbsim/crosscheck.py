@@ -55,7 +55,8 @@ from pathlib import Path
 
 import numpy as np
 from flightsim.analysis.trim import trim
-from flightsim.core.model import Aircraft, Quantity, load_aircraft
+from flightsim.core.aircraft import Aircraft, Quantity
+from flightsim.core.model import load_aircraft
 from flightsim.core.params import Environment, Params, build, evaluate
 from flightsim.core.simulate import simulate
 from flightsim.core.state import make_state

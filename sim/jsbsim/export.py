@@ -88,8 +88,8 @@ from datetime import date
 from pathlib import Path
 
 import numpy as np
+from flightsim.core.aircraft import Aircraft, Control, Engine, Table
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3
-from flightsim.core.model import Aircraft, Control, Engine, Table
 from flightsim.core.units import G0_FT_S2
 
 #: JSBSim's weight-to-mass constant (FGJSBBase::slugtolb), lbf per slug

@@ -91,8 +91,9 @@ from flightsim.closedloop.flight import (
 )
 from flightsim.closedloop.profiles import Profile
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.integrate import envelope_vector
-from flightsim.core.model import Aircraft, load_aircraft
+from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.simulate import FlightLog
 from flightsim.core.state import quaternion_from_euler

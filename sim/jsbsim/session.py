@@ -11,8 +11,8 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.atmosphere import us76
-from flightsim.core.model import Aircraft
 from flightsim.core.params import Params
 from flightsim.core.state import euler_from_quaternion, make_state
 from flightsim.jsbsim.export import JSBSimModel, thrust_property

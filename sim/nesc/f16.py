@@ -12,8 +12,8 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import Aircraft, Control
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3
-from flightsim.core.model import Aircraft, Control
 from flightsim.core.params import Params
 from flightsim.core.state import make_geodetic_state
 from flightsim.core.units import DEG, KT_TO_FT_S

@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 from flightsim.core import dynamics as dyn
 from flightsim.core import integrate
-from flightsim.core.model import Aircraft
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.params import Params
 from flightsim.daveml.parse import DaveMLModel, load_daveml
 from flightsim.nesc.cases import CaseDef, NescError, case_def, nesc_dir
