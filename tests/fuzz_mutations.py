@@ -24,7 +24,8 @@ from typing import Any
 
 from flightsim.autopilots.plant import PlantFileError, load_plant, plant_from_dict
 from flightsim.core.model import AircraftFileError, aircraft_from_dict, load_aircraft
-from flightsim.daveml.parse import DaveMLError, load_daveml
+from flightsim.daveml.elements import DaveMLError
+from flightsim.daveml.parse import load_daveml
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,13 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from flightsim.daveml.parse import (
-    DaveMLCheckError,
-    DaveMLError,
-    DaveMLModel,
-    load_daveml,
-    parse_xml_safely,
-)
+from flightsim.daveml.elements import DaveMLCheckError, DaveMLError
+from flightsim.daveml.evaluate import DaveMLModel
+from flightsim.daveml.parse import load_daveml
+from flightsim.daveml.safe_xml import parse_xml_safely
 from scipy.interpolate import RegularGridInterpolator
 
 NESC = Path(__file__).resolve().parents[1] / "aircraft" / "nesc"

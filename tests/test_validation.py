@@ -21,7 +21,8 @@ import pytest
 from flightsim.autopilots.plant import PlantFileError, load_plant, plant_from_dict
 from flightsim.cli.main import main
 from flightsim.core.model import AircraftFileError, aircraft_dir, aircraft_from_dict, load_aircraft
-from flightsim.daveml.parse import DaveMLError, load_daveml
+from flightsim.daveml.elements import DaveMLError
+from flightsim.daveml.parse import load_daveml
 
 DATA = Path(__file__).parent / "data"
 PLANTS_DIR = Path(__file__).parents[1] / "autopilots" / "data" / "plants"

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 from flightsim.core.units import G0_FT_S2
-from flightsim.daveml.parse import DaveMLModel
+from flightsim.daveml.evaluate import DaveMLModel
 from flightsim.daveml.tape import Tape
 
 #: coefficients by aerodynamic axes, in the order the kernel stores them

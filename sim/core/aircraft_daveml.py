@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING, Any
 from flightsim import validation as V
 from flightsim.core.aircraft import COEFFICIENTS, DAVEML_THRUST, Control, DaveML, DaveMLFile, DaveMLInput
 from flightsim.core.units import UNITS, kind_of
-from flightsim.daveml.parse import DaveMLError, load_daveml
+from flightsim.daveml.elements import DaveMLError
+from flightsim.daveml.parse import load_daveml
 from flightsim.daveml.tape import TapeError, TapePart, compile_tape, required_inputs
 
 if TYPE_CHECKING:  # the reader is passed in: model imports this module

@@ -1,7 +1,7 @@
 """DAVE-ML models compiled to a flat tape that a numba interpreter runs inside the dynamics kernel.
 
-:mod:`flightsim.daveml.parse` evaluates a model with Python closures (a few microseconds per
-variable). This module turns a loaded :class:`~flightsim.daveml.parse.DaveMLModel`, for chosen inputs
+:mod:`flightsim.daveml.evaluate` evaluates a model with Python closures, one call per variable.
+This module turns a loaded :class:`~flightsim.daveml.evaluate.DaveMLModel`, for chosen inputs
 and outputs, into a *tape*: an int64 instruction array and a float64 data array (constants,
 breakpoints, table values). :func:`run_tape` executes it on a register array of float64 or
 complex128 (the dynamics kernel is compiled for both, for complex-step derivatives), so that a
@@ -17,7 +17,7 @@ Example::
                                   ["thrustBodyForce_X"])])
     tape.run([42.3, 23507.0, 0.625])      # -> array([FEX])
 
-Semantics (those of :mod:`flightsim.daveml.parse`, checked by the tests against its evaluator):
+Semantics (those of :mod:`flightsim.daveml.evaluate`, checked by the tests against its evaluator):
 
 * variables in the model's evaluation order, only those the outputs need; ``minValue`` and
   ``maxValue`` limit inputs (after the input's scale) and computed variables;
@@ -55,8 +55,10 @@ from pathlib import Path
 
 import numpy as np
 from flightsim.daveml.complex_math import atan2 as _atan2
+from flightsim.daveml.elements import DaveMLError
+from flightsim.daveml.evaluate import DaveMLModel, dependency_closure
 from flightsim.daveml.mathml import EXTRAPOLATIONS, OPERATORS, MathMLError, parse_math, references
-from flightsim.daveml.parse import DaveMLError, DaveMLModel, dependency_closure, parse_xml_safely
+from flightsim.daveml.safe_xml import parse_xml_safely
 from flightsim.jit import numba
 
 __all__ = ["Tape", "TapeError", "TapePart", "compile_tape", "required_inputs", "run_tape"]
@@ -399,7 +401,7 @@ class Tape:
 
     def evaluator(self) -> Callable[[Sequence[float]], tuple[float, ...]]:
         """A fast float function ``f(input values) -> output values`` (the drop-in for
-        :meth:`flightsim.daveml.parse.DaveMLModel.evaluator` where a Python caller evaluates a model
+        :meth:`flightsim.daveml.evaluate.DaveMLModel.evaluator` where a Python caller evaluates a model
         per step: about a fifth of its time on the F-16 tables)."""
         regs = np.zeros(max(self.n_registers, 1))
         ins, outs = self.input_registers, self.output_registers
@@ -529,7 +531,7 @@ class _Builder:
 def _calculations(model: DaveMLModel) -> dict[str, tuple]:
     """The expression tree of every calculated variable, read again from the model's file.
 
-    :class:`~flightsim.daveml.parse.DaveMLModel` keeps its calculations as compiled closures only;
+    :class:`~flightsim.daveml.evaluate.DaveMLModel` keeps its calculations as compiled closures only;
     the trees come from the same safe parser and MathML reader it used.
     """
     path = Path(model.path)

@@ -17,7 +17,7 @@ from flightsim.core.atmosphere import RHO_SL_SLUG_FT3
 from flightsim.core.params import Params
 from flightsim.core.state import make_geodetic_state
 from flightsim.core.units import DEG, KT_TO_FT_S
-from flightsim.daveml.parse import DaveMLModel
+from flightsim.daveml.evaluate import DaveMLModel
 from flightsim.daveml.tape import TapeError, TapePart, compile_tape
 from flightsim.nesc.cases import NOT_FLOWN, CaseDef, InitialCondition, NescError
 from flightsim.nesc.vehicles import inertia_tensor, load_nesc_dml, mass_properties

@@ -17,7 +17,8 @@ from flightsim.core import dynamics as dyn
 from flightsim.core import integrate
 from flightsim.core.aircraft import Aircraft
 from flightsim.core.params import Params
-from flightsim.daveml.parse import DaveMLModel, load_daveml
+from flightsim.daveml.evaluate import DaveMLModel
+from flightsim.daveml.parse import load_daveml
 from flightsim.nesc.cases import CaseDef, NescError, case_def, nesc_dir
 
 
