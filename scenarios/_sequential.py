@@ -28,8 +28,9 @@ from flightsim.closedloop.flight import Flight
 from flightsim.closedloop.profiles import Doublet
 from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
-from flightsim.scenario.base import RunOptions, Scenario, ScenarioResult
+from flightsim.scenario.base import RunOptions, Scenario
 from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric
+from flightsim.scenario.results import ScenarioResult
 from flightsim.scenarios._common import (
     DEG,
     Channel,

@@ -57,7 +57,8 @@ from flightsim.closedloop.profiles import Step
 from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.units import DEG
-from flightsim.scenario.base import RunOptions, Scenario, ScenarioResult
+from flightsim.scenario.base import RunOptions, Scenario
+from flightsim.scenario.results import ScenarioResult
 from flightsim.scenarios._common import (
     Channel,
     StepCell,

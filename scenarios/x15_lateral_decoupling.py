@@ -54,8 +54,9 @@ from flightsim.closedloop.profiles import Step
 from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.units import DEG
-from flightsim.scenario.base import RunOptions, Scenario, ScenarioError, ScenarioResult
+from flightsim.scenario.base import RunOptions, Scenario
 from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric
+from flightsim.scenario.results import ScenarioError, ScenarioResult
 from flightsim.scenarios._common import (
     StepCell,
     angle,

@@ -23,7 +23,7 @@ HEAD = 'format = "flightsim-dispersions-1"\nscenario = "x15-lateral-decoupling"\
 
 @pytest.fixture(scope="module")
 def case():
-    from flightsim.scenario.base import get
+    from flightsim.scenario.discovery import get
 
     return get("x15-lateral-decoupling").campaign_case()
 

@@ -9,7 +9,7 @@ from flightsim.campaign import dispersions as dp
 
 @pytest.fixture(scope="module")
 def case():
-    from flightsim.scenario.base import get
+    from flightsim.scenario.discovery import get
 
     return get("x15-lateral-decoupling").campaign_case()
 

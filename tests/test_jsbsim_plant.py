@@ -376,8 +376,9 @@ def test_plant_option_selects_the_runner():
 def test_scenario_flies_on_the_jsbsim_plant_when_asked():
     # `flightsim fly NAME --plant jsbsim`: the same scenario, its flights on the exported aircraft
     from flightsim.scenario import base as sc
+    from flightsim.scenario import discovery
 
-    r = sc.get("x15-lateral-decoupling").execute(sc.RunOptions(quick=True, plant="jsbsim"))
+    r = discovery.get("x15-lateral-decoupling").execute(sc.RunOptions(quick=True, plant="jsbsim"))
     assert r.error is None, r.error
     assert any(n.startswith("plant: jsbsim") for n in r.notes)
     d = r.to_dict()

@@ -12,7 +12,8 @@ import time
 import numpy as np
 import pytest
 from flightsim.recording.replay import open_recordings
-from flightsim.scenario.base import RunOptions, Scenario, get
+from flightsim.scenario.base import RunOptions, Scenario
+from flightsim.scenario.discovery import get
 from flightsim.scenario.recording import (
     RecordingError,
     RecordingProcess,
@@ -307,7 +308,8 @@ def test_the_recording_outlives_a_parent_that_dies(tmp_path):
     script.write_text(
         "import os, sys\n"
         "from pathlib import Path\n"
-        "from flightsim.scenario.base import RunOptions, get\n"
+        "from flightsim.scenario.base import RunOptions\n"
+        "from flightsim.scenario.discovery import get\n"
         "from flightsim.scenario.recording import RecordingProcess, RunRecording, _child_open\n"
         "res = get('f86-glidepath-airspeed').execute(RunOptions(quick=True))\n"
         "p = RecordingProcess()\n"

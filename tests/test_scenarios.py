@@ -24,6 +24,8 @@ import numpy as np
 import pytest
 from flightsim.cli import main as cli
 from flightsim.scenario import base as sc
+from flightsim.scenario import discovery, reports
+from flightsim.scenario import results as outcome
 from flightsim.scenarios import afti_f16_scas as afti
 from flightsim.scenarios import f86_glidepath_airspeed as f86
 from flightsim.scenarios import harv_beta_p as harv
@@ -42,7 +44,7 @@ def f86_quick():
     return f86.SCENARIO.execute(sc.RunOptions(quick=True))
 
 
-def value(result: sc.ScenarioResult, name: str):
+def value(result: outcome.ScenarioResult, name: str):
     return result.metric(name).value
 
 
@@ -204,18 +206,18 @@ def test_harv_design_flies_and_its_spiral_is_reported(harv_quick):
 
 # ------------------------------------------------------------------------------ machinery
 def test_discovery_finds_the_scenarios_by_module_name():
-    found = sc.discover()
+    found = discovery.discover()
     assert {"x15-lateral-decoupling", "f86-glidepath-airspeed", "afti-f16-scas",
             "harv-beta-p"} <= set(found)
-    assert "_common" not in sc.scenario_modules() and "_sequential" not in sc.scenario_modules()
-    assert sc.get("x15_lateral_decoupling") is found["x15-lateral-decoupling"]
-    with pytest.raises(sc.ScenarioError, match="unknown scenario 'nope'; known: .*x15-lateral"):
-        sc.get("nope")
+    assert "_common" not in discovery.scenario_modules() and "_sequential" not in discovery.scenario_modules()
+    assert discovery.get("x15_lateral_decoupling") is found["x15-lateral-decoupling"]
+    with pytest.raises(outcome.ScenarioError, match="unknown scenario 'nope'; known: .*x15-lateral"):
+        discovery.get("nope")
     assert "aircraft: X-15" in found["x15-lateral-decoupling"].header()
 
 
 def test_metric_verdicts_and_reports():
-    r = sc.ScenarioResult("demo", "Demo", "what it verifies")
+    r = outcome.ScenarioResult("demo", "Demo", "what it verifies")
     r.add("a", 1.5, 2.0, unit="%")
     r.add("b", 3.0, 2.0, unit="%", description="too big")
     r.add("c", 0.4, 0.5, kind="min")
@@ -226,19 +228,19 @@ def test_metric_verdicts_and_reports():
     assert not r.passed and [m.name for m in r.failures] == ["b", "c", "e"]
     text = r.table()
     assert "FAIL" in text and "demo: FAILED (3 over their limits)" in text
-    d = sc.results_json([r])
+    d = reports.results_json([r])
     assert d["passed"] is False
     assert d["scenarios"]["demo"]["metrics"]["b"] == {
         "value": 3.0, "limit": 2.0, "kind": "max", "passed": False, "unit": "%",
         "description": "too big"}
     assert d["scenarios"]["demo"]["metrics"]["e"]["value"] == "nan"
-    root = ET.fromstring(sc.junit_xml([r]))
+    root = ET.fromstring(reports.junit_xml([r]))
     suite = root.find("testsuite")
     assert suite.get("name") == "demo" and suite.get("tests") == "5" and suite.get("failures") == "3"
     failed = [c.get("name") for c in suite.findall("testcase") if c.find("failure") is not None]
     assert failed == ["b", "c", "e"]
-    with pytest.raises(sc.ScenarioError, match="kind"):
-        sc.Metric("x", 1.0, kind="between")
+    with pytest.raises(outcome.ScenarioError, match="kind"):
+        outcome.Metric("x", 1.0, kind="between")
 
 
 def test_a_scenario_that_raises_reports_an_error(tmp_path):
@@ -247,11 +249,11 @@ def test_a_scenario_that_raises_reports_an_error(tmp_path):
                    "class B(Scenario):\n    name = 'broken'\n"
                    "    def run(self, options):\n        raise RuntimeError('boom')\n"
                    "SCENARIO = B()\n")
-    with pytest.raises(sc.ScenarioError, match="a script path"):  # a script only when allowed
-        sc.get(str(bad))
-    r = sc.get(str(bad), allow_script=True).execute(sc.RunOptions())
+    with pytest.raises(outcome.ScenarioError, match="a script path"):  # a script only when allowed
+        discovery.get(str(bad))
+    r = discovery.get(str(bad), allow_script=True).execute(sc.RunOptions())
     assert not r.passed and r.error == "RuntimeError: boom"
-    case = ET.fromstring(sc.junit_xml([r])).find("testsuite/testcase")
+    case = ET.fromstring(reports.junit_xml([r])).find("testsuite/testcase")
     assert case.find("error").get("message") == "RuntimeError: boom"
 
 

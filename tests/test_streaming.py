@@ -239,7 +239,8 @@ def test_a_viewer_sees_the_flight_while_it_flies(setup, rerun_server):
 def test_a_scenario_with_a_viewer_streams_every_flight_live(rerun_server):
     """``flightsim fly NAME --connect``: each flight goes to the viewer as it flies, then the record."""
     from flightsim.recording.replay import open_recordings
-    from flightsim.scenario.base import RunOptions, get
+    from flightsim.scenario.base import RunOptions
+    from flightsim.scenario.discovery import get
 
     url, got = rerun_server
     result = get("f86-glidepath-airspeed").execute(RunOptions(quick=True, connect=url))

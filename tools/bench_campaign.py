@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     from flightsim.campaign import dispersions as dp
     from flightsim.campaign import engine
     from flightsim.campaign import sample as sp
-    from flightsim.scenario.base import get
+    from flightsim.scenario.discovery import get
 
     case = get("x15-lateral-decoupling").campaign_case()
     disp = dp.load(case.default_dispersions, case)

@@ -17,7 +17,7 @@ from flightsim.closedloop.flight import STATUS, Flight, _held, _signal_values, s
 from flightsim.core.params import evaluate
 from flightsim.core.simulate import FlightLog
 from flightsim.scenario import recording as sr
-from flightsim.scenario.base import RecordedFlight
+from flightsim.scenario.results import RecordedFlight
 
 
 def sample_flights(prep: Prepared, disp, seed: int, k: int) -> list[tuple[str, Flight]]:

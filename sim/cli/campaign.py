@@ -24,9 +24,9 @@ from flightsim.cli.simulate import CliError
 
 def _case(name: str):
     # lazy: scenarios import numba and python-control
-    from flightsim.scenario import base as sc
+    from flightsim.scenario import discovery
 
-    scenario = sc.get(name)
+    scenario = discovery.get(name)
     make = getattr(scenario, "campaign_case", None)
     if make is None:
         raise CliError(f"scenario {scenario.name} has no campaign_case(): it cannot run a campaign yet")

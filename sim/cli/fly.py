@@ -23,15 +23,16 @@ import sys
 from pathlib import Path
 
 from flightsim.scenario import base as sc
+from flightsim.scenario import discovery, reports
 from flightsim.validation import output_file, output_folder
 
 
 def _scenario_names() -> list[str]:
-    return [m.replace("_", "-") for m in sc.scenario_modules()]
+    return [m.replace("_", "-") for m in discovery.scenario_modules()]
 
 
 def _list() -> int:
-    scenarios = sc.discover()
+    scenarios = discovery.discover()
     if not scenarios:
         print("no scenarios found")
         return 0
@@ -49,7 +50,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
         from flightsim.cli import campaign
 
         return campaign.refly(args.name, args.args)
-    scenario = sc.get(args.name, allow_script=True)  # the user's own path: it may be a script
+    scenario = discovery.get(args.name, allow_script=True)  # the user's own path: it may be a script
     parser = argparse.ArgumentParser(prog=f"flightsim fly {scenario.name}", description=scenario.title)
     sc.add_run_arguments(parser)
     scenario.add_arguments(parser)
@@ -67,13 +68,13 @@ def _cmd_fly(args: argparse.Namespace) -> int:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     progress = sc.Progress()
-    results = sc.validate(args.names or None, quick=args.quick, progress=progress,
+    results = reports.validate(args.names or None, quick=args.quick, progress=progress,
                           png_dir=Path(args.png) if args.png else None)
     progress.done()
     to_stdout_json = args.json == "-"
-    text = sc.summary_table(results)
+    text = reports.summary_table(results)
     print(text, file=sys.stderr if to_stdout_json else sys.stdout)
-    data = sc.results_json(results)
+    data = reports.results_json(results)
     if args.json is not None:
         s = json.dumps(data, indent=2)
         if to_stdout_json:
@@ -81,7 +82,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         else:
             Path(args.json).write_text(s + "\n")
     if args.junit:
-        Path(args.junit).write_text(sc.junit_xml(results))
+        Path(args.junit).write_text(reports.junit_xml(results))
     return 0 if data["passed"] else 1
 
 

@@ -1,7 +1,7 @@
 """Writing a scenario's recording: one Rerun recording per flight, joined into one file.
 
 A run's recording is a :class:`RunRecording`. A scenario hands it each flight worth watching
-as soon as that flight is flown (:meth:`flightsim.scenario.base.ScenarioResult.record_flight`);
+as soon as that flight is flown (:meth:`flightsim.scenario.results.ScenarioResult.record_flight`);
 flights a scenario only lists in ``result.record`` are handed over when the run ends. Each
 flight becomes its own recording (its blueprint, its timeline from 0) named
 ``"<scenario>: <label>"``, kept at most :data:`flightsim.scenario.base.RECORDING_MAX_HZ` rows per
@@ -64,7 +64,9 @@ from flightsim.recording.recorder import RecordingError as ReplayError
 from flightsim.recording.reflyers import register_reflyer
 from flightsim.recording.streaming import BackgroundRecorder
 from flightsim.recording.view import STATE_GROUPS
-from flightsim.scenario.base import RECORDING_MAX_HZ, RecordedFlight, RunOptions, ScenarioError, get
+from flightsim.scenario.base import RECORDING_MAX_HZ, RunOptions
+from flightsim.scenario.discovery import get
+from flightsim.scenario.results import RecordedFlight, ScenarioError
 
 __all__ = ["FlightWriter", "RecordingJob", "RecordingProcess", "RunRecording", "merge_recordings",
            "place_files", "prestart", "refly_scenario", "rerun_command", "run_properties",
