@@ -1,4 +1,6 @@
-"""Input-output pairing of a square plant: which input closes which output, and in what order.
+"""Input-output pairing of a square plant, from its coupling numerators and effective plants.
+
+Which input should close which output, and in what order.
 
 :func:`pairing_analysis` ranks the closure sequences of a plant by the crossover each loop
 is left (Hess, seed 001, generalised to n x n); ``flightsim design pairing`` runs it.

@@ -48,6 +48,7 @@ import numpy as np
 from flightsim.analysis.linearize import LinearModel, linearize
 from flightsim.analysis.trim import TrimPoint, trim
 from flightsim.autopilots import boksenbom_hood as bh
+from flightsim.autopilots import boksenbom_hood_result as bhr
 from flightsim.autopilots.base import LinearAutopilot
 from flightsim.autopilots.controllers import load_controller
 from flightsim.autopilots.transfer_matrix import Zpk
@@ -123,7 +124,7 @@ def flown_plant(tp: TrimPoint) -> LinearModel:
     return linearize(tp, states=AIRCRAFT_STATES + aux, inputs=list(INPUTS), outputs=list(CHANNELS))
 
 
-def bh_design(tp: TrimPoint, c22_gain: float = C22_GAIN) -> bh.BoksenbomHoodResult:
+def bh_design(tp: TrimPoint, c22_gain: float = C22_GAIN) -> bhr.BoksenbomHoodResult:
     """The non-interacting design on A-bar with the document's simplified cross-feeds."""
     a_bar = linearize(tp, states=AIRCRAFT_STATES, inputs=list(INPUTS), outputs=list(CHANNELS))
     servo, trans = servo_transducer(tp.params)
@@ -132,14 +133,14 @@ def bh_design(tp: TrimPoint, c22_gain: float = C22_GAIN) -> bh.BoksenbomHoodResu
     exact = bh.design(a_bar.sys, [c11, c22], servo=servo, transducer=trans)
     c21 = exact.c_exact[1, 0]
     tau_e = tp.params.aircraft.controls["elevator"].actuator.time_constant
-    q2 = bh.CrossFeedEdit(drop_zeros=(-1.0 / tau_e,),
+    q2 = bhr.CrossFeedEdit(drop_zeros=(-1.0 / tau_e,),
                           drop_poles=tuple(p for p in c21.poles if p.real > 1.0))
-    g1 = bh.CrossFeedEdit(omega_max=G1_OMEGA_MAX)
+    g1 = bhr.CrossFeedEdit(omega_max=G1_OMEGA_MAX)
     return bh.design(a_bar.sys, [c11, c22], servo=servo, transducer=trans,
                      edits={(1, 0): q2, (0, 1): g1})
 
 
-def printed_design(tp: TrimPoint) -> bh.BoksenbomHoodResult:
+def printed_design(tp: TrimPoint) -> bhr.BoksenbomHoodResult:
     """Darcy & Forbes's controller exactly as printed (the shipped controller file darcy_printed:
     c'11 eq 5-10, c'21 eq 5-12, c22 = +7.5(1.2p+1)/(.02p+1), c'12 eq 5-14) on the same A-bar."""
     cf = load_controller("darcy_printed")
@@ -148,7 +149,7 @@ def printed_design(tp: TrimPoint) -> bh.BoksenbomHoodResult:
     return bh.design(a_bar.sys, cf.diagonal(), servo=servo, transducer=trans, given=cf.given())
 
 
-def predicted_steps(design: bh.BoksenbomHoodResult, duration: float) -> dict[str, dict[str, np.ndarray]]:
+def predicted_steps(design: bhr.BoksenbomHoodResult, duration: float) -> dict[str, dict[str, np.ndarray]]:
     """The design's own step responses (its closed loop, continuous): ``{cmd: {output: y}}`` per unit step."""
     t = np.linspace(0.0, duration - T_STEP, int(round((duration - T_STEP) * 100)) + 1)
     r = ct.step_response(design.closed_loop(), T=t)

@@ -31,8 +31,9 @@ from flightsim.autopilots.base import (
     OperatingPoint,
     RollSideslipHold,
 )
-from flightsim.autopilots.boksenbom_hood import CrossFeedEdit, lead_lag
 from flightsim.autopilots.boksenbom_hood import design as bh_design
+from flightsim.autopilots.boksenbom_hood import lead_lag
+from flightsim.autopilots.boksenbom_hood_result import CrossFeedEdit
 from flightsim.autopilots.falb_wolovich import design as fw_design
 from flightsim.autopilots.plant import load_plant
 from flightsim.autopilots.transfer_matrix import Zpk

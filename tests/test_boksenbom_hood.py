@@ -18,14 +18,12 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
-from flightsim.autopilots.boksenbom_hood import (
+from flightsim.autopilots.boksenbom_hood import design, lead_lag
+from flightsim.autopilots.boksenbom_hood_command import add_arguments, run
+from flightsim.autopilots.boksenbom_hood_result import (
     BoksenbomHoodError,
     CrossFeedEdit,
     ImproperControllerError,
-    add_arguments,
-    design,
-    lead_lag,
-    run,
 )
 from flightsim.autopilots.plant import plant_from_dict
 from flightsim.autopilots.transfer_matrix import TransferMatrix, TransferMatrixError, Zpk

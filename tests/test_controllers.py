@@ -17,6 +17,8 @@ import control as ct
 import numpy as np
 import pytest
 from flightsim.autopilots import boksenbom_hood as bh
+from flightsim.autopilots import boksenbom_hood_command as bhc
+from flightsim.autopilots import boksenbom_hood_result as bhr
 from flightsim.autopilots.controllers import (
     ControllerFileError,
     ExactCrossFeed,
@@ -55,13 +57,13 @@ def _reference_closed_loop_poles(c22_gain: float, c12_gain: float) -> np.ndarray
 
 def _args(*argv):
     p = argparse.ArgumentParser()
-    bh.add_arguments(p)
+    bhc.add_arguments(p)
     return p.parse_args(list(argv))
 
 
 @pytest.fixture(scope="module")
 def printed():
-    return bh.run(load_plant("f86_darcy"), _args("--controller", "darcy_printed"))
+    return bhc.run(load_plant("f86_darcy"), _args("--controller", "darcy_printed"))
 
 
 def test_darcys_printed_controller_reproduces_the_unstable_printed_closed_loop(printed):
@@ -96,11 +98,11 @@ def test_the_corrected_controller_file_is_the_corrected_design_and_is_stable(pri
     k = printed.corrected
     assert k is not None and k.stable is True and k.rhp_roots.size == 0
     # the same design as the exact cross-feeds edited in Python (q2, g1)
-    edits = {(1, 0): bh.CrossFeedEdit(drop_zeros=(-25.0,), drop_poles=(8.5,)),
-             (0, 1): bh.CrossFeedEdit(drop_zeros=(150.0,), drop_poles=(-25.0, -50.0))}
+    edits = {(1, 0): bhr.CrossFeedEdit(drop_zeros=(-25.0,), drop_poles=(8.5,)),
+             (0, 1): bhr.CrossFeedEdit(drop_zeros=(150.0,), drop_poles=(-25.0, -50.0))}
     plant = load_plant("f86_darcy")
     ref = bh.design(plant, [bh.lead_lag(0.5, 2.0, 0.1), bh.lead_lag(-0.5, 1.2, 0.02)],
-                    servo=bh._file_diag(plant, "servo"), transducer=bh._file_diag(plant, "transducer"),
+                    servo=bhc._file_diag(plant, "servo"), transducer=bhc._file_diag(plant, "transducer"),
                     edits=edits)
     np.testing.assert_allclose(np.sort_complex(k.characteristic_roots),
                                np.sort_complex(ref.characteristic_roots), rtol=1e-9)

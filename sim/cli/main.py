@@ -46,7 +46,7 @@ _PLUGGED = ("flightsim.cli.trim", "flightsim.cli.jsbsim", "flightsim.cli.fly", "
 #: design methods: (subcommand, module with add_arguments(parser) and run(plant, args))
 _DESIGNS = (
     ("falb-wolovich", "flightsim.autopilots.falb_wolovich"),
-    ("boksenbom-hood", "flightsim.autopilots.boksenbom_hood"),
+    ("boksenbom-hood", "flightsim.autopilots.boksenbom_hood_command"),
     ("pairing", "flightsim.autopilots.pairing"),
     ("sequential", "flightsim.autopilots.loops"),
     ("closed-loop", "flightsim.autopilots.closed_loop"),
