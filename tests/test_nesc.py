@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from flightsim.core.earth import PLANETS, dcm_ecef_to_ned, gravitation_ecef
 from flightsim.nesc.cases import CASE_IDS, NescError, load_cases
-from flightsim.nesc.comparison import _read_table, compare, load_reference, plot_overlay
+from flightsim.nesc.comparison import _read_table, compare, load_reference, plot_case
 from flightsim.nesc.f16 import F16Model, trim_f16
 from flightsim.nesc.flights import NESC_COLUMNS, Trajectory, _environment, fly_case, write_csv
 from flightsim.nesc.vehicles import kernel_vehicle
@@ -363,7 +363,7 @@ def test_csv_has_the_nesc_columns_at_10_hz(flown, tmp_path):
 
 
 def test_overlay_png_without_participants(flown, tmp_path):
-    p = plot_overlay(flown["07"], {}, tmp_path / "h.png")  # with them: test_cli_png_and_table
+    p = plot_case(flown["07"], {}, tmp_path / "h.png")  # with them: test_cli_png_and_table
     assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 20_000
 
 

@@ -43,7 +43,7 @@ from flightsim.analysis.stability_terms import (
 
 # ----------------------------------------------------------------------------- results
 @dataclass(frozen=True)
-class Check:
+class EntryCheck:
     """A source entry the converter does not identify but compares with the nonlinear model.
 
     Attributes
@@ -89,7 +89,7 @@ class Identification:
     dimensional : dict of str to float
         Dimensional derivatives in the source's axes (module docstring names: ``Y_beta``,
         ``L_p``, ``L'_p``, ``M_q``, ...), internal units.
-    checks : list of Check
+    checks : list of EntryCheck
         Kinematic entries and output consistency.
     source : LinearSource or None
     point : FlightPoint
@@ -458,7 +458,7 @@ def identify(source: LinearSource, point: FlightPoint, mass: MassGeometry, *,
 
 
 def _checks(source: LinearSource, ident: Identification, side_force_from: str,
-            ay_sensor: tuple[float, float]) -> list[Check]:
+            ay_sensor: tuple[float, float]) -> list[EntryCheck]:
     """Every source entry the identification does not fit, against the identified aircraft.
 
     Those are the kinematic entries (rows phi and theta, columns phi and theta), the output
@@ -469,12 +469,12 @@ def _checks(source: LinearSource, ident: Identification, side_force_from: str,
     A, B, C, D = linear_model(ident.terms, ident.point, ident.mass, src.states, src.inputs,
                               src.outputs, axes=src.axes, moments=src.moments, given=ident.given,
                               ay_sensor=ay_sensor)
-    out: list[Check] = []
+    out: list[EntryCheck] = []
     names = src.states + src.inputs
 
     def add(kind: str, row: str, j: int, s_val: float, m_val: float, note: str):
         col = names[j]
-        out.append(Check(f"{kind}[{row}, {col}]", float(s_val), float(m_val), note))
+        out.append(EntryCheck(f"{kind}[{row}, {col}]", float(s_val), float(m_val), note))
 
     n = len(src.states)
     for i, r in enumerate(src.states):

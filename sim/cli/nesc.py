@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from flightsim.nesc.cases import FLOWN_CASES, NescError, load_cases
-from flightsim.nesc.comparison import BAND_RULES, DEFAULT_RULE, compare, load_reference, plot_overlay
+from flightsim.nesc.comparison import BAND_RULES, DEFAULT_RULE, compare, load_reference, plot_case
 from flightsim.nesc.flights import fly_case, write_csv
 from flightsim.validation import output_file, output_folder
 
@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         if "csv" in dirs:
             entry["csv"] = str(write_csv(traj, dirs["csv"] / f"{tag}_flightsim.csv"))
         if "png" in dirs:
-            entry["png"] = str(plot_overlay(traj, refs, dirs["png"] / f"{tag}_flightsim.png",
+            entry["png"] = str(plot_case(traj, refs, dirs["png"] / f"{tag}_flightsim.png",
                                             cmp if cmp.compared else None))
         results.append(entry)
         if args.rrd or args.spawn or args.connect is not None:

@@ -370,7 +370,7 @@ def compare(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
                           tuple(missing), not_judged)
 
 
-def plot_overlay(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
+def plot_case(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
                  path: str | Path, comparison: CaseComparison | None = None) -> Path:
     """One PNG: every compared signal (or, without participants, the main ones) over time.
 
