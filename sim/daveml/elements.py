@@ -49,7 +49,6 @@ class DaveMLError(ValueError):
         self.element = element
         self.ident = ident
         self.line = line
-        self.detail = message
 
 
 class DaveMLCheckError(DaveMLError):
