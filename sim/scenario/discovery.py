@@ -11,7 +11,8 @@ import importlib.util
 import pkgutil
 from pathlib import Path
 
-from flightsim.scenario.base import Scenario, ScenarioError
+from flightsim.scenario.base import Scenario
+from flightsim.scenario.results import ScenarioError
 
 #: the package whose modules are the scenarios
 PACKAGE = "flightsim.scenarios"
