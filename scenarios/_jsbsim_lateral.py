@@ -34,7 +34,8 @@ from flightsim.autopilots.base import LinearAutopilot
 from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.profiles import Step
 from flightsim.core.units import DEG
-from flightsim.scenario.base import RunOptions, Scenario, ScenarioResult
+from flightsim.scenario.base import RunOptions, Scenario
+from flightsim.scenario.results import ScenarioResult
 from flightsim.scenarios._common import (
     StepCell,
     angle,
@@ -110,7 +111,7 @@ class JSBSimLateralDecoupling(Scenario):
         """Refuse a negative ``--samples``."""
         n = options.extra.get("samples")
         if n is not None and n < 0:
-            from flightsim.scenario.base import ScenarioError
+            from flightsim.scenario.results import ScenarioError
 
             raise ScenarioError(f"--samples {n}: expected 0 or more")
 

@@ -23,7 +23,7 @@ from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.flight import fly
 from flightsim.closedloop.profiles import Step
 from flightsim.core import dynamics as dyn
-from flightsim.core.model import Aircraft
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.units import G0_FT_S2
 from flightsim.scenario.planet import Where
 from flightsim.scenarios._common import pct, text_table

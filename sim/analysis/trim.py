@@ -74,9 +74,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3, atmosphere
 from flightsim.core.earth import ecef_position, navigation_rate_ned
-from flightsim.core.model import Aircraft
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.state import (
     body_velocity,

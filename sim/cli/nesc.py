@@ -10,18 +10,9 @@ import json
 import sys
 from pathlib import Path
 
-from flightsim.nesc.cases import (
-    BAND_RULES,
-    DEFAULT_RULE,
-    FLOWN_CASES,
-    NescError,
-    compare,
-    fly_case,
-    load_cases,
-    load_reference,
-    plot_overlay,
-    write_csv,
-)
+from flightsim.nesc.cases import FLOWN_CASES, NescError, load_cases
+from flightsim.nesc.comparison import BAND_RULES, DEFAULT_RULE, compare, load_reference, plot_case
+from flightsim.nesc.flights import fly_case, write_csv
 from flightsim.validation import output_file, output_folder
 
 
@@ -103,7 +94,7 @@ def _report_case(args, cid, traj, cases, dirs, results, rec) -> int:
     if "csv" in dirs:
         entry["csv"] = str(write_csv(traj, dirs["csv"] / f"{tag}_flightsim.csv"))
     if "png" in dirs:
-        entry["png"] = str(plot_overlay(traj, refs, dirs["png"] / f"{tag}_flightsim.png",
+        entry["png"] = str(plot_case(traj, refs, dirs["png"] / f"{tag}_flightsim.png",
                                         cmp if cmp.compared else None))
     results.append(entry)
     if rec is not None:

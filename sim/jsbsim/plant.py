@@ -43,8 +43,9 @@ from pathlib import Path
 import numpy as np
 from flightsim.closedloop.flight import FlightError, trim_vectors
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.integrate import envelope_vector
-from flightsim.core.model import Aircraft, load_aircraft
+from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.state import quaternion_from_euler
 from flightsim.core.units import G0_FT_S2

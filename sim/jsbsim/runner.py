@@ -64,7 +64,7 @@ from flightsim.closedloop.flight import (
 )
 from flightsim.closedloop.profiles import Profile
 from flightsim.core import dynamics as dyn
-from flightsim.core.model import Aircraft
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.simulate import FlightLog
 from flightsim.core.units import wrap_angle

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from flightsim.analysis.condition import planet_location
-from flightsim.core.model import Aircraft
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.params import Environment, Params, build
 
 #: the options :meth:`Where.from_options` reads from a run's ``extra``

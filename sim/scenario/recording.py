@@ -1,7 +1,7 @@
 """Writing a scenario's recording: one Rerun recording per flight, joined into one file.
 
 A run's recording is a :class:`RunRecording`. A scenario hands it each flight worth watching
-as soon as that flight is flown (:meth:`flightsim.scenario.base.ScenarioResult.record_flight`);
+as soon as that flight is flown (:meth:`flightsim.scenario.results.ScenarioResult.record_flight`);
 flights a scenario only lists in ``result.record`` are handed over when the run ends. Each
 flight becomes its own recording (its blueprint, its timeline from 0) named
 ``"<scenario>: <label>"``, kept at most :data:`flightsim.scenario.base.RECORDING_MAX_HZ` rows per
@@ -63,7 +63,9 @@ from flightsim.recording.recorder import DEFAULT_GRPC_URL, Recorder, append_to_r
 from flightsim.recording.reflyers import register_reflyer
 from flightsim.recording.streaming import BackgroundRecorder
 from flightsim.recording.view import STATE_GROUPS
-from flightsim.scenario.base import RECORDING_MAX_HZ, RecordedFlight, RunOptions, ScenarioError, get
+from flightsim.scenario.base import RECORDING_MAX_HZ, RunOptions
+from flightsim.scenario.discovery import get
+from flightsim.scenario.results import RecordedFlight, ScenarioError
 
 __all__ = ["FlightWriter", "RecordingJob", "RecordingProcess", "RunRecording", "merge_recordings",
            "place_files", "prestart", "refly_scenario", "rerun_command", "run_properties",
@@ -629,15 +631,12 @@ def _serve(inp, out) -> None:
     If the parent goes away mid-run, the runs it left are closed and placed all the same.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        import rerun  # noqa: F401  (the point of the process: imported while the parent flies)
-        import rerun.blueprint  # noqa: F401
-        from flightsim.recording import recorder, streaming  # noqa: F401  # lazy: the process's warm-up
-    except ImportError:
-        pass
-    else:
-        if not _waiting(inp):  # a flight already sent (a short command) goes first
-            _warm_up()
+    import rerun  # noqa: F401  (the point of the process: imported while the parent flies)
+    import rerun.blueprint  # noqa: F401
+    from flightsim.recording import recorder, streaming  # noqa: F401  # lazy: the process's warm-up
+
+    if not _waiting(inp):  # a flight already sent (a short command) goes first
+        _warm_up()
     while True:
         try:
             msg = _receive(inp)
