@@ -25,10 +25,20 @@ practice. The sideslip loop's high gain (223.9 with a lead: about 220 deg of
 pseudo-control per deg of sideslip error at high frequency) drives the
 rudder and yaw vectoring into their rate limits for sideslip commands, so
 the command here is the roll-rate doublet of Hess's figure.
+
+The spiral is judged, not only reported: its time to double amplitude,
+ln 2 / sigma of the rightmost real root of the closed loop on the flown plant
+(actuators and bank angle in), must be at least ``SPIRAL_T2_MIN_S``. MIL-F-8785C
+(5 November 1980), 3.3.1.3 "Spiral stability", Table VIII, gives the minimum time to
+double amplitude of the spiral for Level 1 as 12 s for Class IV (high-performance
+aircraft such as the F/A-18) in Flight Phase Category A, and 20 s in Categories B
+and C (and for Classes II and III); the scenario holds the HARV to the stricter 20 s.
+A stable or neutral spiral passes (it never doubles).
 """
 
 from __future__ import annotations
 
+import math
 import sys
 
 import control as ct
@@ -43,6 +53,9 @@ K = PseudoControl(K=np.array([[0.0, 0.6], [0.0, 1.0], [1.0, 0.0], [0.0, 0.6], [0
 #: ERRATA: the first closes the beta loop, the second the p loop
 G_BETA = ct.tf(223.9 * np.polymul([1, 1.5], [1, 2]), [1, 50, 0])
 G_P = ct.tf([0.254, 0.254], [1, 0])
+#: least time to double amplitude of the spiral, s: MIL-F-8785C 3.3.1.3 Table VIII, Level 1
+#: (20 s: Class IV Categories B and C, Classes II and III; Class IV Category A allows 12 s)
+SPIRAL_T2_MIN_S = 20.0
 
 
 class HarvBetaP(SequentialScenario):
@@ -61,7 +74,8 @@ class HarvBetaP(SequentialScenario):
         "A 1 deg/s roll-rate doublet and a 10 deg/s one.\n"
         "Pass: the design's closed loop stable; the 1 deg/s flight completed, p within 2 % RMS of the "
         "linear prediction (actuators and bank angle in) and the off-axis beta peak within 10 % of "
-        "the prediction's. Reported: the slowly divergent spiral the full lateral model keeps.")
+        "the prediction's; the slow spiral the full lateral model keeps (closed loop on the flown "
+        "plant) doubles in no less than 20 s (MIL-F-8785C 3.3.1.3 Table VIII, Level 1).")
     aircraft_file = "harv"
     design_states = ("beta", "p", "r")
     axes = "body"
@@ -72,8 +86,20 @@ class HarvBetaP(SequentialScenario):
     channel_units = {"beta": "rad", "p": "rad/s"}
     display = (angle("beta", "β"), roll_rate())
     extra_states = ("phi",)
-    #: the spiral is divergent, not neutral: the sampled check is reported, not judged
+    #: the spiral is divergent, not neutral: the sampled check is reported, not judged; its
+    #: time to double is judged instead (run)
     judge_sampled_loop = False
+
+    def run(self, options):
+        """The sequential scenario's flights and metrics, and the spiral judged on its time to
+        double against MIL-F-8785C's Level 1 (``SPIRAL_T2_MIN_S``)."""
+        res = super().run(options)
+        sigma = res.metric("flown_plant.rightmost_root").value
+        t2 = math.log(2.0) / sigma if sigma > 1e-9 else math.inf
+        res.add("spiral.time_to_double", t2, SPIRAL_T2_MIN_S, kind="min", unit="s",
+                description=f"ln 2 / {sigma:.3g} 1/s, the rightmost root of the closed loop on the flown "
+                            "plant (inf: it does not diverge); MIL-F-8785C 3.3.1.3 Table VIII Level 1")
+        return res
 
 
 SCENARIO = HarvBetaP()

@@ -46,6 +46,7 @@ import numpy as np
 import scipy.optimize
 from flightsim.analysis.linearize import LinearModel, linearize
 from flightsim.analysis.trim import TrimPoint, trim
+from flightsim.autopilots import delay_decoupling as dd
 from flightsim.autopilots import falb_wolovich as fw
 from flightsim.autopilots.base import LinearAutopilot
 from flightsim.closedloop import metrics as mt
@@ -74,6 +75,16 @@ PHI_ACTUATOR_ROOT = -20.0
 BETA_ACTUATOR_ROOT = -5.0
 #: control rate, Hz (one RK4 step per frame)
 RATE_HZ = 200.0
+#: the robust law (autopilots/delay_decoupling.py): the loop delay it is designed for, s: the
+#: zero-order hold's half frame plus one frame of computation delay (what JSBSim applies, and
+#: the mean of the campaign's computation delay); its extra roots, chosen by the search over
+#: the extra roots and the modelled delay (tools/x15_robust_trade.py): the worst off-axis peak
+#: of the sampled linear loop over 0, 1 and 2 frames of computation delay is least for the
+#: fastest phi root tried (-80), -60 gives nearly as little with the same margins and less
+#: aileron activity; the beta root changes little and stays at -5 (the rate limit, above)
+DESIGN_DELAY_S = 1.5 / RATE_HZ
+ROBUST_PHI_ROOT = -60.0
+ROBUST_BETA_ROOT = -5.0
 #: short-period damping the pitch-rate damper is tuned for
 SHORT_PERIOD_DAMPING = 0.5
 #: the pass-criteria step, rad; when it starts, s; how long a flight lasts, s
@@ -111,6 +122,7 @@ class Law:
     design: fw.FalbWolovichDesign
     states: list[str]
     autopilot: LinearAutopilot
+    delay: dd.DelayDecoupling | None = None
 
 
 # ------------------------------------------------------------------------------ set-up
@@ -157,9 +169,13 @@ def pitch_damper_gain(tp: TrimPoint, zeta: float = SHORT_PERIOD_DAMPING) -> tupl
 
 
 def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
-    """The augmented design and the thesis's (no actuators), each with the pitch damper."""
+    """The robust design (delay model), today's augmented design and the thesis's (no actuators),
+    each with the pitch damper."""
     aug = linearize(tp, states=LAT + ACT, axes="stability", inputs=["aileron", "rudder"],
                     outputs=list(CHANNELS))
+    robust = dd.design(aug.sys, {"phi": [*PHI_ROOTS, ROBUST_PHI_ROOT],
+                                 "beta": [*BETA_ROOTS, ROBUST_BETA_ROOT]}, DESIGN_DELAY_S,
+                       dc_gain={"phi": 1.0, "beta": 1.0})
     lat = linearize(tp, states=LAT, axes="stability", inputs=["aileron", "rudder"],
                     outputs=list(CHANNELS))
     d_aug = fw.design(aug.sys, poles={"phi": [*PHI_ROOTS, PHI_ACTUATOR_ROOT],
@@ -167,8 +183,26 @@ def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
                       dc_gain={"phi": 1.0, "beta": 1.0})
     d_th = fw.design(lat.sys, poles={"phi": list(PHI_ROOTS), "beta": list(BETA_ROOTS)},
                      dc_gain={"phi": 1.0, "beta": 1.0})
-    return {"augmented": _law("augmented", "designed with the actuators", d_aug, LAT + ACT, k_q),
+    return {"robust": _robust_law(robust, k_q),
+            "augmented": _law("augmented", "designed with the actuators", d_aug, LAT + ACT, k_q),
             "thesis": _law("thesis", "thesis's design (no actuators)", d_th, LAT, k_q)}
+
+
+def _robust_law(law: dd.DelayDecoupling, k_q: float) -> Law:
+    """The delay-model law (a dynamic controller: it runs its delay model) with the pitch damper."""
+    lat = law.controller()
+    meas = [*LAT, *ACT, "q"]
+    nc = lat.nstates
+    B = np.hstack([np.asarray(lat.B), np.zeros((nc, 1))])
+    C = np.vstack([np.asarray(lat.C), np.zeros((1, nc))])
+    D = np.zeros((3, 2 + len(meas)))
+    D[:2, :-1] = lat.D
+    D[2, -1] = k_q
+    sys_ = ct.ss(lat.A, B, C, D, inputs=[f"{c}_cmd" for c in CHANNELS] + meas, outputs=EFFECTORS,
+                 name="delay-decoupling-robust+pitch-damper")
+    ap = LinearAutopilot(sys_, rate_hz=RATE_HZ, method="zoh")
+    return Law("robust", f"robust: designed with actuators and a {1e3 * law.tau_s:g} ms delay", law.design,
+               [*LAT, *ACT, *lat.state_labels], ap, law)
 
 
 def _law(key: str, label: str, d: fw.FalbWolovichDesign, states: list[str], k_q: float) -> Law:
@@ -223,7 +257,7 @@ class X15LateralDecoupling(Scenario):
         sweep = _sweep_amplitudes(options)
         duration = DURATION_QUICK if options.quick else DURATION
         prog = options.progress
-        n_flights = 4 + (0 if not sweep else 4 * len(sweep))
+        n_flights = 6 + (0 if not sweep else 4 * len(sweep))
         prog.start(n_flights, "trim, linearize, design")
 
         params = build(load_aircraft("x15"))
@@ -243,15 +277,28 @@ class X15LateralDecoupling(Scenario):
                                    "closed_loop_poles": [[z.real, z.imag] for z in
                                                          law.design.closed_loop_poles]}
                                for k, law in laws.items()}
-        res.add("design.closed_loop_stable", laws["augmented"].design.closed_loop_stable, kind="true",
-                description="continuous design poles (Parashar's roots + actuator roots) in the LHP")
-        res.add("design.relative_degrees", float(sum(laws["augmented"].design.d)), unit="1",
-                description="sum of the augmented plant's relative degrees (2 + 2; 1 + 1 without "
-                            "actuators)")
+        res.add("design.closed_loop_stable", laws["robust"].design.closed_loop_stable, kind="true",
+                description="continuous design poles (Parashar's roots + actuator and delay-model "
+                            "roots) in the LHP")
+        res.add("design.relative_degrees", float(sum(laws["robust"].design.d)), unit="1",
+                description="sum of the relative degrees of the plant with actuators and delay "
+                            "model (3 + 3; 2 + 2 without the delay model, 1 + 1 without actuators)")
+        rob = laws["robust"].delay.robustness()
+        dm = rob.disk_margins()
+        per, alls = rob.delay_margins()
+        res.add("design.disk_margin", dm.all_loops.alpha, unit="1",
+                description=f"robust law, all loops at once at the plant input (alpha; gain "
+                            f"[{dm.all_loops.gain_margin_db[0]:+.2g}, "
+                            f"{dm.all_loops.gain_margin_db[1]:+.2g}] dB, phase "
+                            f"+-{dm.all_loops.phase_margin_deg:.3g} deg)")
+        res.add("design.delay_margin", 1e3 * alls.delay_margin_s, unit="ms",
+                description="robust law, one common delay in both loops at the plant input "
+                            "(continuous); per loop " + ", ".join(
+                                f"{d.channel} {1e3 * d.delay_margin_s:.3g} ms" for d in per))
         res.add("pitch_damper.K_q", k_q, unit="rad/(rad/s)",
                 description=f"elevator per pitch rate; short-period damping {z_open:.3f} -> "
                             f"{z_closed:.3f}")
-        g_rate = abs(laws["augmented"].design.G[:, 1]).max() * AMPLITUDE / 0.05
+        g_rate = abs(laws["robust"].design.G[:, 1]).max() * AMPLITUDE / 0.05
         res.add("beta_step.initial_surface_rate", math.degrees(g_rate), unit="deg/s",
                 description="surface rate a 1 deg beta step asks at once (G beta_cmd / tau); "
                             "the rate limit is 40 deg/s")
@@ -266,9 +313,10 @@ class X15LateralDecoupling(Scenario):
                         linear=plant, signals=SIGNALS)
                 flights[key][ch] = f
                 res.flights[f"{key}/{ch}_step"] = f
-                if key == "augmented" or ch == "beta":  # into the recording now, written while we fly on
-                    how = ("designed with actuators" if key == "augmented"
-                           else "thesis design (no actuators)")
+                if key == "robust" or ch == "beta":  # into the recording now, written while we fly on
+                    how = {"robust": "robust (actuators and delay)",
+                           "augmented": "designed with actuators"}.get(key,
+                                                                       "thesis design (no actuators)")
                     res.record_flight(f"{ch} step {AMPLITUDE / DEG:g} deg, {how}", f,
                                       {c: "rad" for c in CHANNELS})
                 self._flight_metrics(res, key, ch, f, radius, options.quick)
@@ -281,7 +329,8 @@ class X15LateralDecoupling(Scenario):
             res.data[f"interaction_matrix.{key}"] = m.to_dict()
 
         if sweep:
-            self._sweep(res, params, tp, laws, plant, flights, sweep, duration, prog)
+            self._sweep(res, params, tp, {k: laws[k] for k in ("robust", "thesis")}, plant, flights,
+                        sweep, duration, prog)
         if options.png_dir is not None:
             self._pngs(res, flights, options.png_dir)
         if options.quick:
@@ -291,7 +340,7 @@ class X15LateralDecoupling(Scenario):
 
     # -- campaigns ----------------------------------------------------------------------
     def campaign_case(self, options: RunOptions | None = None) -> CampaignCase:
-        """The augmented law, designed on the nominal model, and its 1 deg phi and beta steps
+        """The robust law, designed on the nominal model, and its 1 deg phi and beta steps
         (``CAMPAIGN_DURATION`` s each) with the scenario's interaction and tracking limits; the
         tracking reference is the nominal linear prediction."""
         from pathlib import Path
@@ -302,7 +351,7 @@ class X15LateralDecoupling(Scenario):
         params = build(load_aircraft("x15"))
         tp = reference_trim(params)
         k_q, _, _ = pitch_damper_gain(tp)
-        law = lateral_laws(tp, k_q)["augmented"]
+        law = lateral_laws(tp, k_q)["robust"]
         plant = linearize(tp, states=PLANT_STATES, axes="stability", inputs=EFFECTORS)
         dt = 1.0 / RATE_HZ
         legs = []
@@ -331,10 +380,10 @@ class X15LateralDecoupling(Scenario):
     def _flight_metrics(self, res: ScenarioResult, key: str, ch: str, f: Flight, radius: float,
                         quick: bool) -> None:
         off = "beta" if ch == "phi" else "phi"
-        pre = f"{ch}_step" if key == "augmented" else f"thesis.{ch}_step"
+        pre = f"{ch}_step" if key == "robust" else f"{key}.{ch}_step"
         y, o = f.response(ch), f.response(off)
         ylin, olin = f.linear_response(ch), f.linear_response(off)
-        checked = key == "augmented"
+        checked = key == "robust"
         res.add(f"{pre}.stable", bool(f.completed and radius < 1.0), kind="true" if checked else "max",
                 description=f"{f.reason}; sampled closed loop max |z| = {radius:.6f}")
         inter = mt.peak_abs(f.t, o, T_STEP) / AMPLITUDE
@@ -370,7 +419,8 @@ class X15LateralDecoupling(Scenario):
 
     def _comparison(self, res: ScenarioResult, flights) -> None:
         rows = []
-        for key, lab in (("augmented", "designed with the actuators"),
+        for key, lab in (("robust", "robust: actuators and delay"),
+                         ("augmented", "designed with the actuators"),
                          ("thesis", "thesis's design, no actuators")):
             f_phi, f_beta = flights[key]["phi"], flights[key]["beta"]
             rows.append([lab,
@@ -421,7 +471,7 @@ class X15LateralDecoupling(Scenario):
             ["design", "step deg", "beta on phi step %", "phi on beta step %", "beta rms vs lin %",
              "beta step: s at a limit", "flight"], rows, left=(0, 6),
             title="Amplitude sweep: peak off-axis over the step (interaction), nonlinear flights"))
-        aug = table["augmented"]
+        aug = table["robust"]
         k_max = max((k for k, v in enumerate(aug["beta_step.phi_over_beta"])
                      if v <= INTERACTION_LIMIT and aug["status"][k] == "ok"), default=None)
         res.add("sweep.largest_decoupled_step", sweep[k_max] if k_max is not None else 0.0,
@@ -432,7 +482,8 @@ class X15LateralDecoupling(Scenario):
 
     def _pngs(self, res, flights, directory) -> None:
         chans = [angle("phi", "φ"), angle("beta", "β")]
-        for key, title in (("augmented", "X-15, Gilbert's law designed with the actuators"),
+        for key, title in (("robust", "X-15, the robust law: actuators and delay in the design"),
+                           ("augmented", "X-15, Gilbert's law designed with the actuators"),
                            ("thesis", "X-15, the thesis's law (no actuators) through the actuators")):
             cells = {}
             for ch in CHANNELS:
@@ -450,7 +501,7 @@ class X15LateralDecoupling(Scenario):
         if sw:
             a = sw["amplitudes_deg"]
             series = {}
-            for key, lab in (("augmented", "with actuators"), ("thesis", "thesis, no actuators")):
+            for key, lab in (("robust", "robust"), ("thesis", "thesis, no actuators")):
                 t = sw[key]
                 ok = np.array([s == "ok" for s in t["status"]])
                 for m, ml in (("beta_step.phi_over_beta", "phi on beta step"),

@@ -1,0 +1,329 @@
+"""Decoupling that knows the loop delay: Falb-Wolovich on the plant with a delay model per input.
+
+A decoupling law cancels cross-coupling by timing: the aileron answers the rudder's rolling
+moment as the rudder moves. A loop delay (the zero-order hold's half frame, a computation
+delay, a sensor delay) shifts that answer and the cancellation leaves an off-axis response
+that grows about linearly with the delay. :func:`design` puts the delay in the design model:
+each plant input ``u_j`` reaches the plant through a first-order model of the delay,
+``tau d_j' = u_j - d_j`` (the first-order Pade-type lag e^{-s tau} ~ 1 / (1 + s tau): minimum
+phase, so the decoupling needs no zero cancellation), and the law is designed by
+:func:`flightsim.autopilots.falb_wolovich.design` on that augmented plant. Each channel gains
+one relative degree and one root; the default root is the delay model's own, ``-1/tau``, which
+the law then leaves alone.
+
+The delay states are not measured: the law runs them itself (they are a function of its own
+past outputs), so the result is a dynamic controller (:meth:`DelayDecoupling.controller`, a
+continuous state space with inputs ``<y>_cmd`` then the plant states; a
+:class:`flightsim.autopilots.base.LinearAutopilot` samples it). On the nominal linear model
+with the modelled delay the closed loop is exactly diagonal; how much of that survives a
+delay other than the modelled one, sampled at the control rate, is what
+:func:`sampled_step_peaks` measures (an exact zero-order-hold simulation of the linear loop
+with a computation delay in fractions of a frame).
+
+Why not a discrete design with the delay as a state: at the control rate the sampled plant
+has sampling zeros outside the unit circle (about -3.6 for a channel of continuous relative
+degree 3, Astrom, Hagander & Sternby 1984), which every discrete decoupling law keeps as
+fixed modes: no discrete law decouples it stably. The continuous design above keeps the
+decoupling exact on the continuous model and pays only the sampling error.
+
+Nothing here imports the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+import scipy.linalg
+from flightsim.autopilots import falb_wolovich as fw
+from flightsim.autopilots import margins as mg
+
+__all__ = ["Candidate", "DelayDecoupling", "augment_with_delay", "design", "loop_at_plant_input",
+           "sampled_step_peaks", "search"]
+
+
+def _plant(plant) -> ct.StateSpace:
+    if isinstance(plant, ct.StateSpace):
+        return plant
+    raise fw.DecouplingInputError(f"plant: expected a named control.StateSpace, got "
+                                  f"{type(plant).__name__}")
+
+
+def augment_with_delay(plant: ct.StateSpace, tau_s: float) -> ct.StateSpace:
+    """The plant with ``tau d' = u - d`` in front of every input (states ``delay_<input>`` last).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous, named, D = 0.
+    tau_s : float
+        The modelled delay, s (> 0).
+    """
+    plant = _plant(plant)
+    if not (math.isfinite(tau_s) and tau_s > 0):
+        raise fw.DecouplingInputError(f"tau_s: expected a positive delay in s, got {tau_s!r}")
+    A, B, C = (np.asarray(M, float) for M in (plant.A, plant.B, plant.C))
+    n, m = B.shape
+    Aa = np.zeros((n + m, n + m))
+    Aa[:n, :n] = A
+    Aa[:n, n:] = B
+    Aa[n:, n:] = -np.eye(m) / tau_s
+    Ba = np.vstack([np.zeros((n, m)), np.eye(m) / tau_s])
+    Ca = np.hstack([C, np.zeros((C.shape[0], m))])
+    return ct.ss(Aa, Ba, Ca, np.zeros((C.shape[0], m)),
+                 states=list(plant.state_labels) + [f"delay_{u}" for u in plant.input_labels],
+                 inputs=list(plant.input_labels), outputs=list(plant.output_labels))
+
+
+@dataclass
+class DelayDecoupling:
+    """A decoupling law designed with a delay model, and the controller that runs it.
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        The design plant without the delay model.
+    tau_s : float
+        The modelled delay.
+    design : FalbWolovichDesign
+        The law on the augmented plant: ``u = F [x; d] + G v``.
+    """
+
+    plant: ct.StateSpace
+    tau_s: float
+    design: fw.FalbWolovichDesign
+
+    @property
+    def n(self) -> int:
+        """Plant states."""
+        return self.plant.nstates
+
+    @property
+    def Fx(self) -> np.ndarray:
+        """Gain on the plant states."""
+        return self.design.F[:, :self.n]
+
+    @property
+    def Fd(self) -> np.ndarray:
+        """Gain on the (modelled) delay states."""
+        return self.design.F[:, self.n:]
+
+    @property
+    def G(self) -> np.ndarray:
+        """Command gain."""
+        return self.design.G
+
+    @property
+    def outputs(self) -> list[str]:
+        """Decoupled outputs (channel order)."""
+        return self.design.outputs
+
+    def controller(self) -> ct.StateSpace:
+        """The law with its delay model: states ``delay_<input>``, inputs ``<y>_cmd`` then the plant
+        states, outputs the plant inputs.
+
+        ``u = Fd d + Fx x + G v`` and ``tau d' = u - d``.
+        """
+        m = self.G.shape[0]
+        K = np.hstack([self.G, self.Fx])
+        return ct.ss((self.Fd - np.eye(m)) / self.tau_s, K / self.tau_s, self.Fd, K,
+                     states=[f"delay_{u}" for u in self.plant.input_labels],
+                     inputs=[f"{y}_cmd" for y in self.outputs] + list(self.plant.state_labels),
+                     outputs=list(self.plant.input_labels), name="delay_decoupling")
+
+    def closed_loop(self, delay: bool = True) -> ct.StateSpace:
+        """Commands to outputs: with the modelled delay in the plant (``delay=True``: exactly
+        diagonal, the design's transfer matrix) or without it (the controller on the bare plant)."""
+        if delay:
+            return self.design.closed_loop()
+        P = self.plant
+        K = self.controller()
+        m = self.G.shape[0]
+        A, B, C = (np.asarray(M, float) for M in (P.A, P.B, P.C))
+        Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (K.A, K.B, K.C, K.D))
+        Bv, Bx, Dv, Dx = Bc[:, :m], Bc[:, m:], Dc[:, :m], Dc[:, m:]
+        Acl = np.block([[A + B @ Dx, B @ Cc], [Bx, Ac]])
+        Bcl = np.vstack([B @ Dv, Bv])
+        Ccl = np.hstack([C, np.zeros((C.shape[0], m))])
+        return ct.ss(Acl, Bcl, Ccl, np.zeros((C.shape[0], m)),
+                     inputs=[f"{y}_cmd" for y in self.outputs], outputs=self.outputs)
+
+    def robustness(self, sigma: float = 0.0) -> mg.Robustness:
+        """Disk and delay margins at the plant input (the bare plant: the delay model belongs to
+        the controller), :func:`loop_at_plant_input`."""
+        return mg.robustness([mg.LoopBreak("plant input", loop_at_plant_input(self.plant,
+                                                                              self.controller()),
+                                           list(self.plant.input_labels))], sigma)
+
+    def to_dict(self) -> dict:
+        """Plain data: the modelled delay, gains and the design's poles."""
+        return {"tau_s": self.tau_s, "states": list(self.plant.state_labels),
+                "Fx": self.Fx.tolist(), "Fd": self.Fd.tolist(), "G": self.G.tolist(),
+                "closed_loop_poles": [[float(z.real), float(z.imag)]
+                                      for z in self.design.closed_loop_poles]}
+
+
+def design(plant: ct.StateSpace, poles: Mapping[str, Sequence[complex]], tau_s: float,
+           dc_gain: Mapping[str, float] | None = None, delay_root: float | None = None
+           ) -> DelayDecoupling:
+    """A Falb-Wolovich law on ``plant`` with a first-order delay model of ``tau_s`` per input.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Square, continuous, named (the states are what the law measures).
+    poles : mapping output -> roots
+        The roots each channel has on the plant without the delay model (d_i + 1 of them); the
+        delay model adds one more per channel, ``delay_root`` (default ``-1/tau_s``).
+    tau_s : float
+        The modelled loop delay, s.
+    dc_gain : mapping output -> float, optional
+        As in :func:`flightsim.autopilots.falb_wolovich.design`.
+    delay_root : float, optional
+        The added root, rad/s (negative).
+    """
+    aug = augment_with_delay(plant, tau_s)
+    r = -1.0 / tau_s if delay_root is None else float(delay_root)
+    full = {y: [*p, r] for y, p in poles.items()}
+    return DelayDecoupling(_plant(plant), float(tau_s), fw.design(aug, poles=full, dc_gain=dc_gain))
+
+
+def loop_at_plant_input(plant: ct.StateSpace, controller: ct.StateSpace) -> ct.StateSpace:
+    """``L`` of a controller (inputs ``<y>_cmd`` then every plant state, outputs the plant inputs)
+    broken at the plant input: the plant's inputs in, minus the controller's outputs out
+    (commands at zero), so that ``u = -L u`` closes it."""
+    P, K = plant, controller
+    A, B = np.asarray(P.A, float), np.asarray(P.B, float)
+    n, m = B.shape
+    nc = K.nstates
+    Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (K.A, K.B, K.C, K.D))
+    Bx, Dx = Bc[:, -n:], Dc[:, -n:]
+    AL = np.block([[A, np.zeros((n, nc))], [Bx, Ac]]) if nc else A
+    BL = np.vstack([B, np.zeros((nc, m))]) if nc else B
+    CL = -np.hstack([Dx, Cc]) if nc else -Dx
+    names = list(P.input_labels)
+    return ct.ss(AL, BL, CL, np.zeros((m, m)), inputs=names, outputs=names)
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A * h, B * h
+    E = scipy.linalg.expm(M)
+    return E[:n, :n], E[:n, n:]
+
+
+def sampled_step_peaks(plant: ct.StateSpace, controller: ct.StateSpace, dt: float, duration: float,
+                       delay_frames: float = 0.0, substeps: int = 4, t_step: float = 1.0,
+                       commands: Sequence[str] | None = None) -> dict[str, dict[str, float]]:
+    """Peak responses of the linear loop, sampled: the controller (zero-order-hold discretized at
+    ``dt``) reads the plant states at each frame, its output reaches the plant ``delay_frames``
+    later (a multiple of ``1/substeps``) and is held; the plant is integrated exactly.
+
+    Returns
+    -------
+    dict
+        ``{command: {output: peak |output| over the unit step of command}}`` from ``t_step``
+        (every output's command, or those of ``commands``).
+    """
+    P = _plant(plant)
+    A, B, C = (np.asarray(M, float) for M in (P.A, P.B, P.C))
+    n, m = B.shape
+    q = int(round(delay_frames * substeps))
+    if abs(q - delay_frames * substeps) > 1e-9 or q < 0:
+        raise ValueError(f"delay_frames: expected a non-negative multiple of 1/{substeps}, got "
+                         f"{delay_frames}")
+    Kd = controller.sample(dt, method="zoh") if controller.nstates else controller
+    Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
+    Ph, Gh = _zoh(A, B, dt / substeps)
+    N = int(round(duration / dt))
+    k0 = int(math.ceil(t_step / dt - 1e-9))
+    outs = list(P.output_labels)
+    res = {}
+    for j, cmd in enumerate(outs):
+        if commands is not None and cmd not in commands:
+            continue
+        x = np.zeros(n)
+        xc = np.zeros(Ac.shape[0])
+        fifo = [np.zeros(m)] * q
+        peak = np.zeros(len(outs))
+        for k in range(N):
+            w = np.zeros(m + n)
+            if k >= k0:
+                w[j] = 1.0
+            w[m:] = x
+            u = Dc @ w + (Cc @ xc if xc.size else 0.0)
+            if xc.size:
+                xc = Ac @ xc + Bc @ w
+            for _ in range(substeps):
+                fifo.append(u)
+                x = Ph @ x + Gh @ fifo.pop(0)
+            if k + 1 >= k0:
+                peak = np.maximum(peak, np.abs(C @ x))
+        res[cmd] = {o: float(peak[i]) for i, o in enumerate(outs)}
+    return res
+
+
+@dataclass
+class Candidate:
+    """One point of :func:`search`: the extra roots, the modelled delay and what they give."""
+
+    extra_roots: dict[str, float]
+    tau_s: float
+    law: DelayDecoupling
+    interaction: dict[float, float]
+    disk_alpha: float
+    delay_margin_s: float
+
+    @property
+    def worst(self) -> float:
+        """Largest off-axis peak over the delays tried (per unit step)."""
+        return max(self.interaction.values())
+
+
+def search(plant: ct.StateSpace, base_poles: Mapping[str, Sequence[complex]],
+           extra_roots: Mapping[str, Sequence[float]], taus_s: Sequence[float], dt: float,
+           duration: float, delays_frames: Sequence[float], dc_gain: Mapping[str, float] | None = None,
+           min_disk_alpha: float = 0.0, commands: Sequence[str] | None = None,
+           substeps: int = 2) -> list[Candidate]:
+    """Every combination of one extra root per channel and one modelled delay, ranked.
+
+    Each candidate is designed (decoupling exact on the model with its delay), flown on the
+    sampled linear loop at every delay of ``delays_frames`` (:func:`sampled_step_peaks`), and
+    ranked by its worst off-axis peak; candidates whose multiloop disk margin at the plant
+    input is below ``min_disk_alpha`` are dropped.
+
+    Returns
+    -------
+    list of Candidate
+        Best first.
+    """
+    outs = list(plant.output_labels)
+    grid = [dict(zip(outs, vals, strict=True))
+            for vals in _product([list(extra_roots[y]) for y in outs])]
+    found = []
+    for roots in grid:
+        for tau in taus_s:
+            law = design(plant, {y: [*base_poles[y], roots[y]] for y in outs}, tau, dc_gain)
+            rb = law.robustness()
+            dm = rb.disk_margins()
+            if not dm.stable or dm.all_loops.alpha < min_disk_alpha:
+                continue
+            inter = {}
+            for q in delays_frames:
+                pk = sampled_step_peaks(plant, law.controller(), dt, duration, q, substeps,
+                                        commands=commands)
+                inter[float(q)] = max(v for c, row in pk.items() for o, v in row.items() if o != c)
+            found.append(Candidate(roots, float(tau), law, inter, dm.all_loops.alpha,
+                                   rb.delay_margins()[1].delay_margin_s))
+    return sorted(found, key=lambda c: c.worst)
+
+
+def _product(lists: list[list]) -> list[tuple]:
+    out: list[tuple] = [()]
+    for values in lists:
+        out = [(*o, v) for o in out for v in values]
+    return out
