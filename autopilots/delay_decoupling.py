@@ -42,7 +42,7 @@ from flightsim.autopilots import falb_wolovich as fw
 from flightsim.autopilots import margins as mg
 
 __all__ = ["Candidate", "DelayDecoupling", "augment_with_delay", "design", "loop_at_plant_input",
-           "sampled_step_peaks", "search"]
+           "sampled_step_peaks", "sampled_step_response", "search"]
 
 
 def _plant(plant) -> ct.StateSpace:
@@ -216,18 +216,18 @@ def _zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
     return E[:n, :n], E[:n, n:]
 
 
-def sampled_step_peaks(plant: ct.StateSpace, controller: ct.StateSpace, dt: float, duration: float,
-                       delay_frames: float = 0.0, substeps: int = 4, t_step: float = 1.0,
-                       commands: Sequence[str] | None = None) -> dict[str, dict[str, float]]:
-    """Peak responses of the linear loop, sampled: the controller (zero-order-hold discretized at
-    ``dt``) reads the plant states at each frame, its output reaches the plant ``delay_frames``
-    later (a multiple of ``1/substeps``) and is held; the plant is integrated exactly.
+def sampled_step_response(plant: ct.StateSpace, controller: ct.StateSpace, dt: float, duration: float,
+                          command: str, delay_frames: float = 0.0, substeps: int = 4,
+                          t_step: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The linear loop's response to a unit step of ``command``, sampled: the controller
+    (zero-order-hold discretized at ``dt``) reads the plant states at each frame, its output
+    reaches the plant ``delay_frames`` later (a multiple of ``1/substeps``) and is held; the
+    plant is integrated exactly.
 
     Returns
     -------
-    dict
-        ``{command: {output: peak |output| over the unit step of command}}`` from ``t_step``
-        (every output's command, or those of ``commands``).
+    (t, y)
+        Frame times ``0, dt, ..., duration`` and the plant outputs there, shape (N + 1, outputs).
     """
     P = _plant(plant)
     A, B, C = (np.asarray(M, float) for M in (P.A, P.B, P.C))
@@ -236,34 +236,53 @@ def sampled_step_peaks(plant: ct.StateSpace, controller: ct.StateSpace, dt: floa
     if abs(q - delay_frames * substeps) > 1e-9 or q < 0:
         raise ValueError(f"delay_frames: expected a non-negative multiple of 1/{substeps}, got "
                          f"{delay_frames}")
+    outs = list(P.output_labels)
+    if command not in outs:
+        raise ValueError(f"command: expected one of {outs}, got {command!r}")
+    j = outs.index(command)
     Kd = controller.sample(dt, method="zoh") if controller.nstates else controller
     Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
     Ph, Gh = _zoh(A, B, dt / substeps)
     N = int(round(duration / dt))
     k0 = int(math.ceil(t_step / dt - 1e-9))
-    outs = list(P.output_labels)
+    x = np.zeros(n)
+    xc = np.zeros(Ac.shape[0])
+    fifo = [np.zeros(m)] * q
+    y = np.zeros((N + 1, len(outs)))
+    w = np.zeros(m + n)
+    for k in range(N):
+        w[j] = 1.0 if k >= k0 else 0.0
+        w[m:] = x
+        u = Dc @ w + (Cc @ xc if xc.size else 0.0)
+        if xc.size:
+            xc = Ac @ xc + Bc @ w
+        for _ in range(substeps):
+            fifo.append(u)
+            x = Ph @ x + Gh @ fifo.pop(0)
+        y[k + 1] = C @ x
+    return np.arange(N + 1) * dt, y
+
+
+def sampled_step_peaks(plant: ct.StateSpace, controller: ct.StateSpace, dt: float, duration: float,
+                       delay_frames: float = 0.0, substeps: int = 4, t_step: float = 1.0,
+                       commands: Sequence[str] | None = None) -> dict[str, dict[str, float]]:
+    """Peak responses of the sampled linear loop (:func:`sampled_step_response`).
+
+    Returns
+    -------
+    dict
+        ``{command: {output: peak |output| over the unit step of command}}`` from ``t_step``
+        (every output's command, or those of ``commands``).
+    """
+    outs = list(_plant(plant).output_labels)
     res = {}
-    for j, cmd in enumerate(outs):
+    for cmd in outs:
         if commands is not None and cmd not in commands:
             continue
-        x = np.zeros(n)
-        xc = np.zeros(Ac.shape[0])
-        fifo = [np.zeros(m)] * q
-        peak = np.zeros(len(outs))
-        for k in range(N):
-            w = np.zeros(m + n)
-            if k >= k0:
-                w[j] = 1.0
-            w[m:] = x
-            u = Dc @ w + (Cc @ xc if xc.size else 0.0)
-            if xc.size:
-                xc = Ac @ xc + Bc @ w
-            for _ in range(substeps):
-                fifo.append(u)
-                x = Ph @ x + Gh @ fifo.pop(0)
-            if k + 1 >= k0:
-                peak = np.maximum(peak, np.abs(C @ x))
-        res[cmd] = {o: float(peak[i]) for i, o in enumerate(outs)}
+        t, y = sampled_step_response(plant, controller, dt, duration, cmd, delay_frames, substeps,
+                                     t_step)
+        pk = np.max(np.abs(y[t >= t_step - 1e-9]), axis=0)
+        res[cmd] = {o: float(pk[i]) for i, o in enumerate(outs)}
     return res
 
 

@@ -30,9 +30,36 @@ one thing of the linear prediction that breaks exact decoupling (the
 continuous closed loop is exactly diagonal), and it shows as the linear
 prediction's off-axis response.
 
-For comparison, the same method without the actuators (the thesis's design:
-Parashar's four roots on the four-state plant) flies through the same
-actuators: its interaction is the measured cost of ignoring them.
+The law judged is the robust one (issue 19): the same method on that plant with,
+in front of each actuator, a first-order model of the loop delay
+(autopilots/delay_decoupling.py). A decoupling law cancels the rudder's and the
+sideslip's rolling moments with the aileron as they arise; a delay shifts that
+answer, and the law above (today's) loses about 1.9 % of interaction per frame
+of delay: 0.93 % with the hold's half frame alone, 2.85 % on the JSBSim plant,
+which applies the commands one frame late. The robust law models 1.5 frames
+(7.5 ms: the hold plus one frame, the JSBSim plant's and the campaign's mean
+computation delay) and runs the delay model itself (two controller states), so
+that on the model with that delay the decoupling is exact. Its extra roots
+come from a search over the extra roots and the modelled delay
+(tools/x15_robust_trade.py): phi -60 rad/s (a faster phi root shortens the phi
+channel's answer to a mistimed aileron and halves the interaction per frame of
+mismatch against -20), beta -5 as before, and -1/tau for the delay model in
+each channel. Flown: 0.95 % on flightsim's plant (half a frame, one frame less
+than modelled), 0.13 % on JSBSim's.
+
+For comparison, today's law (actuators, no delay model) and the same method
+without the actuators (the thesis's design: Parashar's four roots on the
+four-state plant) fly through the same actuators: the cost of ignoring the
+delay, and of ignoring the actuators.
+
+Campaign (``flightsim campaign x15-lateral-decoupling``): the robust law on the
+dispersed aircraft, with the requirements of ``REQUIREMENTS``. With the computation
+delay alone it meets them; with the default dispersions no law of this form can:
+the 29 s phi root (Parashar's -0.0346) holds the bank angle so softly that a
+rolling-moment error of 1 % (Cl_deltaR, Cl_deltaA, Cl_beta) rolls a steady 1 deg
+sideslip by several degrees (limit 0.02 deg), and the 0.05 deg sensor biases
+and engagement offsets are 5 % of the 1 deg step on metrics that measure the
+perturbation from trim (issue 19 note).
 """
 
 from __future__ import annotations
@@ -40,6 +67,7 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -56,7 +84,12 @@ from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.units import DEG
 from flightsim.scenario.base import RunOptions, Scenario, ScenarioError, ScenarioResult
-from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric
+from flightsim.scenario.campaign import (
+    CampaignCase,
+    CampaignLeg,
+    CampaignMetric,
+    CampaignRequirement,
+)
 from flightsim.scenarios._common import (
     StepCell,
     angle,
@@ -99,8 +132,25 @@ INTERACTION_LIMIT = 0.02
 TRACKING_LIMIT = 0.02
 #: a campaign flight, s (the interaction peaks come within the first 30 s after the step)
 CAMPAIGN_DURATION = 30.0
+#: the campaign's nominal computation delay, frames: the mean of its dispersion (one frame, as
+#: JSBSim applies the commands); the tracking reference is the linear prediction with it
+CAMPAIGN_NOMINAL_DELAY_FRAMES = 1.0
 #: steady-state error limit (full length only: the phi channel needs ~150 s to settle)
 SSE_LIMIT = 0.02
+
+HERE = Path(__file__).parent
+DEFAULT_DISPERSIONS = "x15_lateral_decoupling.dispersions.toml"
+#: the robustness requirements (issue 19): every limit met with a probability of at least 0.95 on
+#: the lower end of the 95 % Clopper-Pearson interval, at 1,000 samples; with the default
+#: dispersions, and with the computation delay alone (the dispersion the law is designed for)
+REQUIREMENTS = (
+    CampaignRequirement(0.95, confidence=0.95, n=1000,
+                        description="P(every limit met) >= 0.95, lower 95 % bound, default dispersions"),
+    CampaignRequirement(0.95, confidence=0.95, n=1000,
+                        dispersions="x15_lateral_decoupling.delay.dispersions.toml",
+                        description="P(every limit met) >= 0.95, lower 95 % bound, the computation "
+                                    "delay alone (0-2 frames)"),
+)
 
 LAT = ["beta", "phi", "p", "r"]
 ACT = ["act_aileron", "act_rudder"]
@@ -188,6 +238,20 @@ def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
             "thesis": _law("thesis", "thesis's design (no actuators)", d_th, LAT, k_q)}
 
 
+def lateral_controller(law: Law) -> ct.StateSpace:
+    """The law's lateral part as a system: inputs ``phi_cmd, beta_cmd`` then ``LAT + ACT``,
+    outputs aileron and rudder (the gains of a law without actuators are zero on them)."""
+    if law.delay is not None:
+        return law.delay.controller()
+    states = LAT + ACT
+    K = np.zeros((2, 2 + len(states)))
+    K[:, :2] = law.design.G
+    for j, s in enumerate(law.states):
+        K[:, 2 + states.index(s)] = law.design.F[:, j]
+    return ct.ss(np.zeros((0, 0)), np.zeros((0, K.shape[1])), np.zeros((2, 0)), K,
+                 inputs=[f"{c}_cmd" for c in CHANNELS] + states, outputs=["aileron", "rudder"])
+
+
 def _robust_law(law: dd.DelayDecoupling, k_q: float) -> Law:
     """The delay-model law (a dynamic controller: it runs its delay model) with the pitch damper."""
     lat = law.controller()
@@ -221,24 +285,28 @@ class X15LateralDecoupling(Scenario):
     """Decoupled roll-attitude / sideslip steps of the nonlinear X-15 (Parashar 1981, chapter 4)."""
 
     name = "x15-lateral-decoupling"
-    title = "X-15 lateral decoupling: Gilbert's law, designed with the actuators, on the nonlinear X-15"
+    title = ("X-15 lateral decoupling: Gilbert's law, designed with the actuators and the loop delay, "
+             "on the nonlinear X-15")
     aircraft = ("X-15 (aircraft/x15.toml) at Parashar's Table 4.1 condition: 6,000 ft/s, "
                 "qbar 200 psf, alpha 20 deg, level at 123,248 ft; aileron and rudder actuators "
                 "0.05 s with 40 deg/s rate limits")
     verifies = (
         "That a decoupling law designed on the linear model decouples the nonlinear aircraft.\n"
         "Gilbert/Falb-Wolovich state feedback, designed on the exact stability-axis linearization "
-        "(beta, phi, p, r) augmented with the aileron and rudder actuator states, with Parashar's "
+        "(beta, phi, p, r) augmented with the aileron and rudder actuator states and a first-order "
+        "model of the 7.5 ms loop delay (hold + one frame) in front of each, with Parashar's "
         "closed-loop roots (phi -0.0346, -0.693; beta -0.346 +- 3.14j) plus the root each channel "
-        "gains from its actuators (phi -20, beta -5 rad/s) and unit steady-state gains; flown at "
-        "200 Hz on the nonlinear X-15 with rate- and position-limited actuators. The longitudinal "
+        "gains from its actuators (phi -60, beta -5 rad/s) and from the delay model (-1/7.5 ms), "
+        "unit steady-state gains; flown at 200 Hz on the nonlinear X-15 with rate- and "
+        "position-limited actuators. The longitudinal "
         "axis is held by a pitch-rate damper on the elevator (short-period damping 0.5; alone "
         "0.01), the throttle at trim.\n"
         "Pass, for 1 deg phi and beta steps flown 200 s: each flight stable (completed, sampled "
         "closed loop inside the unit circle), peak off-axis response <= 2 % of the step, commanded "
         "channel within 2 % RMS (of the step) of the linear prediction, and settled within 2 % of "
-        "the command. Reported beside: the thesis's design (no actuators) flown through the same "
-        "actuators, and a 1-10 deg sweep of the step.")
+        "the command. Reported beside: today's law (no delay model, phi root -20) and the thesis's "
+        "design (no actuators) flown through the same actuators, the robust law's disk and delay "
+        "margins, and a 1-10 deg sweep of the step.")
 
     def add_arguments(self, parser) -> None:
         """``--sweep DEG,DEG,...``: the amplitudes of the sweep."""
@@ -339,28 +407,29 @@ class X15LateralDecoupling(Scenario):
         return res
 
     # -- campaigns ----------------------------------------------------------------------
-    def campaign_case(self, options: RunOptions | None = None) -> CampaignCase:
-        """The robust law, designed on the nominal model, and its 1 deg phi and beta steps
-        (``CAMPAIGN_DURATION`` s each) with the scenario's interaction and tracking limits; the
-        tracking reference is the nominal linear prediction."""
-        from pathlib import Path
-
-        # lazy: the runner (numba), as run() gets it through Scenario.fly
-        from flightsim.closedloop.flight import fly
-
+    def campaign_case(self, options: RunOptions | None = None, law_key: str = "robust") -> CampaignCase:
+        """The robust law (or ``law_key``: ``"augmented"``, today's; ``"thesis"``), designed on the
+        nominal model, and its 1 deg phi and beta steps (``CAMPAIGN_DURATION`` s each) with the
+        scenario's interaction and tracking limits; the tracking reference is the nominal linear
+        prediction with the campaign's nominal computation delay (``CAMPAIGN_NOMINAL_DELAY_FRAMES``,
+        the mean of the default file's: the sampled linear loop of
+        :func:`flightsim.autopilots.delay_decoupling.sampled_step_response`, the lateral axis
+        alone, which at this trim does not couple with the longitudinal one). The robustness
+        requirements are ``REQUIREMENTS``."""
         params = build(load_aircraft("x15"))
         tp = reference_trim(params)
         k_q, _, _ = pitch_damper_gain(tp)
-        law = lateral_laws(tp, k_q)["robust"]
-        plant = linearize(tp, states=PLANT_STATES, axes="stability", inputs=EFFECTORS)
+        law = lateral_laws(tp, k_q)[law_key]
         dt = 1.0 / RATE_HZ
+        lat = linearize(tp, states=LAT + ACT, axes="stability", inputs=["aileron", "rudder"],
+                        outputs=list(CHANNELS)).sys
         legs = []
         for ch in CHANNELS:
             cmd = {ch: Step(AMPLITUDE, T_STEP)}
-            nominal = fly(params, tp, law.autopilot, cmd, CAMPAIGN_DURATION, dt, linear=plant,
-                          signals=SIGNALS, sensor_errors=False)
+            _, y = dd.sampled_step_response(lat, lateral_controller(law), dt, CAMPAIGN_DURATION, ch,
+                                            CAMPAIGN_NOMINAL_DELAY_FRAMES, substeps=1, t_step=T_STEP)
             legs.append(CampaignLeg(f"{ch}_step", cmd, list(CHANNELS), T_STEP,
-                                    {ch: nominal.linear_response(ch)}))
+                                    {ch: AMPLITUDE * y[:, CHANNELS.index(ch)]}))
         metrics = [CampaignMetric("phi_step.interaction", "%", 100 * INTERACTION_LIMIT,
                                   description="peak |beta| over the phi step / step"),
                    CampaignMetric("beta_step.interaction", "%", 100 * INTERACTION_LIMIT,
@@ -373,9 +442,9 @@ class X15LateralDecoupling(Scenario):
                                   description="both flights flew their whole length")]
         units = {m: ("rad/s" if m in ("p", "q", "r") else "rad") for m in law.autopilot.measurements}
         return CampaignCase(self.name, params, tp, law.autopilot, dt, CAMPAIGN_DURATION, legs, metrics,
-                            campaign_metrics, dict(SIGNALS),
-                            Path(__file__).with_name("x15_lateral_decoupling.dispersions.toml"), units,
-                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s")
+                            campaign_metrics, dict(SIGNALS), HERE / DEFAULT_DISPERSIONS, units,
+                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s",
+                            requirements=list(REQUIREMENTS))
 
     def _flight_metrics(self, res: ScenarioResult, key: str, ch: str, f: Flight, radius: float,
                         quick: bool) -> None:

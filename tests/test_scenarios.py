@@ -50,16 +50,25 @@ def value(result: sc.ScenarioResult, name: str):
 def test_x15_quick_passes_with_its_claimed_numbers(x15_quick):
     r = x15_quick
     assert r.error is None and r.passed, r.table()
-    # Gilbert on the plant with the actuators: relative degrees 2 + 2 (1 + 1 without)
+    # Gilbert on the plant with the actuators: relative degrees 2 + 2 (1 + 1 without); the robust
+    # law's delay model adds one more per channel
     assert r.data["designs"]["augmented"]["d"] == [2, 2]
     assert r.data["designs"]["thesis"]["d"] == [1, 1]
+    assert r.data["designs"]["robust"]["d"] == [3, 3]
     poles = np.array([complex(*z) for z in r.data["designs"]["augmented"]["closed_loop_poles"]])
     want = [*x15.PHI_ROOTS, x15.PHI_ACTUATOR_ROOT, *x15.BETA_ROOTS, x15.BETA_ACTUATOR_ROOT]
     for w in want:
         assert np.min(np.abs(poles - w)) < 1e-9 * max(1.0, abs(w))
+    poles = np.array([complex(*z) for z in r.data["designs"]["robust"]["closed_loop_poles"]])
+    want = [*x15.PHI_ROOTS, x15.ROBUST_PHI_ROOT, *x15.BETA_ROOTS, x15.ROBUST_BETA_ROOT,
+            -1 / x15.DESIGN_DELAY_S, -1 / x15.DESIGN_DELAY_S]
+    for w in want:
+        assert np.min(np.abs(poles - w)) < 1e-9 * max(1.0, abs(w))
     # pass criteria at 1 deg, with margin
     assert value(r, "phi_step.interaction") < 1e-3  # percent
-    assert 0.5 < value(r, "beta_step.interaction") < 1.5  # percent: the 200 Hz hold's share
+    # percent: designed for 1.5 frames (hold + one frame), flown with the hold's half frame alone
+    assert 0.5 < value(r, "beta_step.interaction") < 1.5
+    assert 0.5 < value(r, "augmented.beta_step.interaction") < 1.5  # the 200 Hz hold's share
     # the nonlinear flight matches its linear prediction (sample-and-hold included) closely
     assert abs(value(r, "beta_step.interaction") - value(r, "beta_step.interaction_linear")) < 0.05
     assert value(r, "beta_step.tracking_rms") < 0.01 and value(r, "phi_step.tracking_rms") < 0.01
@@ -76,7 +85,7 @@ def test_x15_quick_passes_with_its_claimed_numbers(x15_quick):
 
 def test_x15_ignoring_the_actuators_costs_an_order_of_magnitude(x15_quick):
     r = x15_quick
-    aug = value(r, "beta_step.interaction")
+    aug = value(r, "augmented.beta_step.interaction")
     thesis = value(r, "thesis.beta_step.interaction")
     lag_only = value(r, "thesis.beta_step.interaction_linear")
     # actuator lag alone (linear prediction): ~20 %; with the rate limit at 1 deg: > 200 %
@@ -86,7 +95,7 @@ def test_x15_ignoring_the_actuators_costs_an_order_of_magnitude(x15_quick):
 
 
 def test_x15_interaction_matrix_agrees_with_the_metrics(x15_quick):
-    m = x15_quick.data["interaction_matrix.augmented"]
+    m = x15_quick.data["interaction_matrix.robust"]
     vals = np.array(m["values"])
     i_phi, i_beta = m["outputs"].index("phi"), m["outputs"].index("beta")
     j_phi, j_beta = m["commands"].index("phi"), m["commands"].index("beta")
@@ -100,14 +109,14 @@ def test_x15_full_flight_settles_and_the_sweep_shows_interaction_growing(tmp_pat
     assert r.passed, r.table()
     # 200 s: the 29 s phi root has settled within 0.2 %
     assert value(r, "phi_step.steady_state_error") < 0.2
-    sw = r.data["sweep"]["augmented"]
+    sw = r.data["sweep"]["robust"]
     inter = sw["beta_step.phi_over_beta"]
     # decoupled at 1 deg; the rate limit bites from about 1.4 deg (28 deg/s per deg)
     assert inter[0] < 0.02 and inter[1] > 0.05 and inter[2] > inter[1]
     assert value(r, "sweep.largest_decoupled_step") == 1.0
     # the 60 % overshoot of Parashar's beta roots takes a 7 deg step past the 10 deg envelope
     assert sw["status"][:4] == ["ok"] * 4 and "envelope" in sw["status"][4]
-    assert len(r.pngs) == 3 and all(Path(p).stat().st_size > 10_000 for p in r.pngs)
+    assert len(r.pngs) == 4 and all(Path(p).stat().st_size > 10_000 for p in r.pngs)
 
 
 # ------------------------------------------------------------------------------ F-86
@@ -197,6 +206,10 @@ def test_harv_design_flies_and_its_spiral_is_reported(harv_quick):
     z = value(r, "flown_plant.rightmost_root")
     assert 0.001 < z < 0.02
     assert "divergent, doubling in" in r.metric("flown_plant.rightmost_root").description
+    # judged: the time to double, ln 2 / sigma, against MIL-F-8785C's Level 1 minimum (20 s)
+    m = r.metric("spiral.time_to_double")
+    assert m.value == pytest.approx(math.log(2) / z, rel=1e-12)
+    assert m.limit == 20.0 and m.kind == "min" and m.passed
     assert value(r, "doublet.tracking_rms") < 0.01
     assert value(r, "doublet.off_axis.beta_vs_linear") < 0.1
     assert value(r, "doublet.time_saturated") == 0.0

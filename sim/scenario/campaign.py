@@ -54,6 +54,41 @@ class CampaignMetric:
 
 
 @dataclass
+class CampaignRequirement:
+    """A robustness requirement a scenario states: P(every limit met) >= ``probability``, judged on
+    the lower end of the two-sided ``confidence`` Clopper-Pearson interval of a campaign of ``n``
+    samples flown with ``dispersions`` (a file name beside the scenario; None: its default file).
+
+    Attributes
+    ----------
+    probability : float
+    confidence : float
+    n : int
+        The campaign size the requirement is stated at (a check may fly fewer, e.g. in CI).
+    dispersions : str or None
+    description : str
+    """
+
+    probability: float
+    confidence: float = 0.95
+    n: int = 1000
+    dispersions: str | None = None
+    description: str = ""
+
+    def lower_bound(self, passed: int, n: int) -> float:
+        """The lower end of the Clopper-Pearson interval of ``passed`` out of ``n``."""
+        from scipy.stats import beta  # lazy: scipy.stats is slow to import, and only a check needs it
+
+        if n <= 0 or passed <= 0:
+            return 0.0
+        return float(beta.ppf((1.0 - self.confidence) / 2.0, passed, n - passed + 1))
+
+    def met(self, passed: int, n: int) -> bool:
+        """Whether ``passed`` out of ``n`` meets it."""
+        return self.lower_bound(passed, n) >= self.probability
+
+
+@dataclass
 class CampaignCase:
     """A scenario's closed loop, ready to disperse.
 
@@ -80,6 +115,8 @@ class CampaignCase:
     measurement_units : dict
         Unit of each measurement (for sensor dispersions).
     label : str
+    requirements : list of CampaignRequirement
+        The robustness requirements the scenario states (``flightsim validate --campaign``).
     """
 
     scenario: str
@@ -95,6 +132,7 @@ class CampaignCase:
     default_dispersions: Path | None = None
     measurement_units: dict = field(default_factory=dict)
     label: str = ""
+    requirements: list = field(default_factory=list)
 
     def judge(self, values: dict) -> tuple[bool, float]:
         """``(passed, margin)``: every limit met; the smallest normalised margin
