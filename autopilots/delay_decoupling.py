@@ -42,7 +42,7 @@ from flightsim.autopilots import falb_wolovich as fw
 from flightsim.autopilots import margins as mg
 
 __all__ = ["Candidate", "DelayDecoupling", "augment_with_delay", "design", "loop_at_plant_input",
-           "sampled_step_peaks", "sampled_step_response", "search"]
+           "choose", "sampled_step_peaks", "sampled_step_response", "search"]
 
 
 def _plant(plant) -> ct.StateSpace:
@@ -339,6 +339,19 @@ def search(plant: ct.StateSpace, base_poles: Mapping[str, Sequence[complex]],
             found.append(Candidate(roots, float(tau), law, inter, dm.all_loops.alpha,
                                    rb.delay_margins()[1].delay_margin_s))
     return sorted(found, key=lambda c: c.worst)
+
+
+def choose(candidates: Sequence[Candidate], tolerance: float) -> Candidate:
+    """The rule that picks a law from :func:`search`: among the candidates whose worst off-axis
+    peak is within ``tolerance`` (per unit step) of the best, the largest multiloop disk margin,
+    then the largest delay margin, then the slowest extra roots (the smallest feedback gains,
+    so the least sensor noise on the surfaces)."""
+    if not candidates:
+        raise ValueError("candidates: none to choose from")
+    best = min(c.worst for c in candidates)
+    near = [c for c in candidates if c.worst <= best + tolerance]
+    return max(near, key=lambda c: (round(c.disk_alpha, 3), round(c.delay_margin_s, 4),
+                                    -sum(abs(r) for r in c.extra_roots.values())))
 
 
 def _product(lists: list[list]) -> list[tuple]:

@@ -108,16 +108,20 @@ PHI_ACTUATOR_ROOT = -20.0
 BETA_ACTUATOR_ROOT = -5.0
 #: control rate, Hz (one RK4 step per frame)
 RATE_HZ = 200.0
-#: the robust law (autopilots/delay_decoupling.py): the loop delay it is designed for, s: the
-#: zero-order hold's half frame plus one frame of computation delay (what JSBSim applies, and
-#: the mean of the campaign's computation delay); its extra roots, chosen by the search over
-#: the extra roots and the modelled delay (tools/x15_robust_trade.py): the worst off-axis peak
-#: of the sampled linear loop over 0, 1 and 2 frames of computation delay is least for the
-#: fastest phi root tried (-80), -60 gives nearly as little with the same margins and less
-#: aileron activity; the beta root changes little and stays at -5 (the rate limit, above)
+#: the robust law (autopilots/delay_decoupling.py): the loop delay it models, s, and its extra
+#: roots, as the search over them (tools/x15_robust_trade.py, delay_decoupling.search and
+#: .choose) picks: the sampled linear loop flown at 0, 1 and 2 frames of computation delay
+#: (flightsim's plant, JSBSim's, the campaign's upper end); among the candidates within
+#: SEARCH_TOLERANCE of the least worst-case off-axis peak, the largest disk margin, then delay
+#: margin, then the slowest roots. The pick: 7.5 ms (the hold's half frame plus one frame,
+#: JSBSim's), phi -60 (-80 gives the same margins; -20, today's, twice the peak per frame of
+#: mismatch), beta -5 (the rate limit, above; -3 loses disk margin)
 DESIGN_DELAY_S = 1.5 / RATE_HZ
 ROBUST_PHI_ROOT = -60.0
 ROBUST_BETA_ROOT = -5.0
+SEARCH_EXTRA_ROOTS = {"phi": [-20.0, -40.0, -60.0, -80.0], "beta": [-3.0, -5.0]}
+SEARCH_TAUS_S = [1.0 / RATE_HZ, 1.5 / RATE_HZ, 2.0 / RATE_HZ]
+SEARCH_TOLERANCE = 0.002
 #: short-period damping the pitch-rate damper is tuned for
 SHORT_PERIOD_DAMPING = 0.5
 #: the pass-criteria step, rad; when it starts, s; how long a flight lasts, s

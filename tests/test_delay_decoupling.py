@@ -116,6 +116,10 @@ def test_the_search_ranks_by_the_worst_interaction(plant):
     # interaction per frame of delay mismatch (the hold's half frame against the model's tau)
     by = {(x.extra_roots["phi"], x.tau_s): x for x in c}
     assert by[(-60.0, 0.005)].interaction[0.0] < by[(-20.0, 0.005)].interaction[0.0]
+    # the choice: within the tolerance of the best worst case, the largest disk margin
+    pick = dd.choose(c, 0.002)
+    near = [x for x in c if x.worst <= c[0].worst + 0.002]
+    assert pick in near and round(pick.disk_alpha, 3) == max(round(x.disk_alpha, 3) for x in near)
 
 
 def test_sampled_loop_with_the_designed_delay_is_decoupled(plant, law):

@@ -98,16 +98,19 @@ def trade(args) -> dict:
                 rows[key]["campaign"][which] = campaign(key, which, args.n, args.seed, args.workers,
                                                         args.out)
     cands = dd.search(plant, {"phi": list(x15.PHI_ROOTS), "beta": list(x15.BETA_ROOTS)},
-                      {"phi": [-20.0, -40.0, -60.0, -80.0], "beta": [-3.0, -5.0]},
-                      [0.005, 0.0075, 0.01], dt, 20.0, DELAYS, {"phi": 1.0, "beta": 1.0},
-                      commands=["beta"])
+                      x15.SEARCH_EXTRA_ROOTS, x15.SEARCH_TAUS_S, dt, 20.0, DELAYS,
+                      {"phi": 1.0, "beta": 1.0}, commands=["beta"])
     search = [{"phi_root": c.extra_roots["phi"], "beta_root": c.extra_roots["beta"],
                "tau_ms": 1e3 * c.tau_s, "interaction_pct": {q: 100 * v for q, v in c.interaction.items()},
                "worst_pct": 100 * c.worst, "disk_alpha": c.disk_alpha,
                "delay_margin_ms": 1e3 * c.delay_margin_s} for c in cands]
-    return {"designs": rows, "search": search, "chosen": {"phi_root": x15.ROBUST_PHI_ROOT,
-                                                          "beta_root": x15.ROBUST_BETA_ROOT,
-                                                          "tau_ms": 1e3 * x15.DESIGN_DELAY_S}}
+    pick = dd.choose(cands, x15.SEARCH_TOLERANCE)
+    chosen = {"phi_root": pick.extra_roots["phi"], "beta_root": pick.extra_roots["beta"],
+              "tau_ms": 1e3 * pick.tau_s}
+    scenario = {"phi_root": x15.ROBUST_PHI_ROOT, "beta_root": x15.ROBUST_BETA_ROOT,
+                "tau_ms": 1e3 * x15.DESIGN_DELAY_S}
+    return {"designs": rows, "search": search, "chosen": chosen, "scenario": scenario,
+            "scenario_is_chosen": all(abs(chosen[k] - scenario[k]) < 1e-9 for k in chosen)}
 
 
 def _ci(c: dict | None) -> str:
@@ -140,7 +143,10 @@ def text(res: dict) -> str:
                    f"{i[0.0]:.3g} / {i[1.0]:.3g} / {i[2.0]:.3g} %, disk alpha {s['disk_alpha']:.3g}, "
                    f"delay margin {s['delay_margin_ms']:.3g} ms")
     c = res["chosen"]
-    out.append(f"chosen: phi {c['phi_root']:g}, beta {c['beta_root']:g}, tau {c['tau_ms']:g} ms")
+    out.append(f"chosen (within {100 * x15.SEARCH_TOLERANCE:g} points of the best worst case: largest "
+               f"disk margin, then delay margin, then slowest roots): phi {c['phi_root']:g}, beta "
+               f"{c['beta_root']:g}, tau {c['tau_ms']:g} ms; the scenario's law "
+               f"{'is' if res['scenario_is_chosen'] else 'is NOT'} this one")
     return "\n".join(out)
 
 
@@ -163,14 +169,15 @@ def png(res: dict, path: Path) -> Path:
     a.set_ylabel("delay margin [ms]")
     a.set_title("delay margin, both loops at the plant input")
     a = ax[1, 0]
-    a.bar(x - 0.15, [r["disk_alpha"] for r in rows], 0.3, label="alpha (all loops)")
-    a2 = a.twinx()
-    a2.bar(x + 0.15, [r["disk_phase_deg"] for r in rows], 0.3, color="tab:orange", label="phase [deg]")
-    a.set_ylabel("disk margin alpha")
-    a2.set_ylabel("disk phase margin [deg]")
+    al = [r["disk_alpha"] for r in rows]
+    a.bar(x, al, 0.5, color="tab:purple")
+    for k, r in enumerate(rows):
+        a.annotate(f"gain +-{r['disk_gain_db'][1]:.2g} dB\nphase +-{r['disk_phase_deg']:.3g} deg",
+                   (x[k], al[k]), ha="center", va="bottom", fontsize=8, xytext=(0, 3),
+                   textcoords="offset points")
+    a.set_ylim(0, 1.3 * max(al))
+    a.set_ylabel("disk margin alpha (all loops)")
     a.set_title("disk margins at the plant input (gain and phase together)")
-    a.legend(loc="upper left", fontsize=8)
-    a2.legend(loc="upper right", fontsize=8)
     a = ax[1, 1]
     for k, which in enumerate(FILES):
         p, lo, hi = [], [], []
@@ -181,6 +188,12 @@ def png(res: dict, path: Path) -> Path:
             hi.append(c["ci"][1] - c["pass_probability"] if c else 0)
         a.bar(x + (k - 0.5) * 0.35, p, 0.35, yerr=[lo, hi], capsize=4,
               label=f"{which} dispersions")
+        for j, r in enumerate(rows):
+            c = r["campaign"].get(which)
+            if c:
+                a.annotate(f"{c['passed']}/{c['n']}", (x[j] + (k - 0.5) * 0.35, c["ci"][1]),
+                           ha="center", va="bottom", fontsize=7, xytext=(0, 2),
+                           textcoords="offset points")
     a.axhline(0.95, color="k", ls="--", lw=1, label="requirement 0.95 (lower bound)")
     a.set_ylim(0, 1.05)
     a.set_ylabel("pass probability (95 % CI)")
