@@ -504,7 +504,7 @@ class X15LateralDecoupling(Scenario):
         res.tables.append(text_table(
             ["1 deg steps through the actuators", "beta on phi step %", "phi on beta step %",
              "linear: phi on beta step %", "beta step: s at a limit"], rows,
-            title="The cost of ignoring the actuators (peak off-axis over the step)"))
+            title="The cost of ignoring the delay, and the actuators (peak off-axis over the step)"))
 
     def _sweep(self, res, params, tp, laws, plant, flights, sweep, duration, prog) -> None:
         table = {}

@@ -63,10 +63,17 @@ def test_an_undispersed_sample_flies_as_the_closed_loop_runner(tmp_path, case, p
 
 
 def test_one_frame_of_delay_gives_the_measured_interaction(tmp_path, case, prep):
-    """issue 18: flightsim with its output held 5 ms (one frame) gave 2.83 % (JSBSim 2.85 %)."""
-    row, _ = sp.fly_sample(prep, _disp(tmp_path, case, _delay(1.0)), 0, 0)
+    """issue 18: flightsim with today's law (no delay model) and its output held 5 ms (one frame)
+    gave 2.83 % (JSBSim 2.85 %); the robust law, designed for that frame, 0.15 % (issue 19)."""
+    from flightsim.scenario.base import get
+
+    today = get("x15-lateral-decoupling").campaign_case(law_key="augmented")
+    row, _ = sp.fly_sample(sp.prepare(today), _disp(tmp_path, today, _delay(1.0)), 0, 0)
     assert row["beta_step.interaction"] == pytest.approx(2.83, abs=0.03)
     assert not row["passed"]
+    row, _ = sp.fly_sample(prep, _disp(tmp_path, case, _delay(1.0)), 0, 0)
+    assert row["beta_step.interaction"] == pytest.approx(0.15, abs=0.03)
+    assert row["passed"]
 
 
 def test_a_fractional_delay_is_a_hold_inside_the_step(tmp_path, case):
