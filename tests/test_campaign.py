@@ -121,7 +121,12 @@ def test_chunking_workers_and_resume_do_not_change_the_table(tmp_path, case, pre
         engine.run(prep, d, 7, 3, tmp_path / "b", workers=1, chunk=2, resume=True, progress=False)
 
 
-def test_statistics_of_a_delay_campaign(tmp_path, case, prep):
+def test_statistics_of_a_delay_campaign(tmp_path):
+    # today's law (no delay model): some of 0-2 frames fail (the robust law passes them all)
+    from flightsim.scenario.base import get
+
+    case = get("x15-lateral-decoupling").campaign_case(law_key="augmented")
+    prep = sp.prepare(case)
     body = ('[[dispersion]]\ntarget = "computation.delay"\ndistribution = "uniform"\nlow = 0.0\n'
             'high = 2.0\nunit = "frames"\nassumed = "test"\n')
     d = _disp(tmp_path, case, body)
