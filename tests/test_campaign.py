@@ -65,7 +65,7 @@ def test_an_undispersed_sample_flies_as_the_closed_loop_runner(tmp_path, case, p
 def test_one_frame_of_delay_gives_the_measured_interaction(tmp_path, case, prep):
     """issue 18: flightsim with today's law (no delay model) and its output held 5 ms (one frame)
     gave 2.83 % (JSBSim 2.85 %); the robust law, designed for that frame, 0.15 % (issue 19)."""
-    from flightsim.scenario.base import get
+    from flightsim.scenario.discovery import get
 
     today = get("x15-lateral-decoupling").campaign_case(law_key="augmented")
     row, _ = sp.fly_sample(sp.prepare(today), _disp(tmp_path, today, _delay(1.0)), 0, 0)
@@ -123,7 +123,7 @@ def test_chunking_workers_and_resume_do_not_change_the_table(tmp_path, case, pre
 
 def test_statistics_of_a_delay_campaign(tmp_path):
     # today's law (no delay model): some of 0-2 frames fail (the robust law passes them all)
-    from flightsim.scenario.base import get
+    from flightsim.scenario.discovery import get
 
     case = get("x15-lateral-decoupling").campaign_case(law_key="augmented")
     prep = sp.prepare(case)

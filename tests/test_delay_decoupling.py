@@ -138,8 +138,9 @@ def test_sampled_loop_with_the_designed_delay_is_decoupled(plant, law):
 @pytest.mark.jsbsim
 def test_x15_scenario_passes_on_the_jsbsim_plant():
     from flightsim.scenario import base as sc
+    from flightsim.scenario import discovery
 
-    r = sc.get("x15-lateral-decoupling").execute(sc.RunOptions(quick=True, plant="jsbsim"))
+    r = discovery.get("x15-lateral-decoupling").execute(sc.RunOptions(quick=True, plant="jsbsim"))
     assert r.error is None and r.passed, r.table()
     # the law is designed for JSBSim's frame: 0.13 % (measured), today's 2.85 % beside it
     assert r.metric("beta_step.interaction").value < 0.5
