@@ -30,9 +30,36 @@ one thing of the linear prediction that breaks exact decoupling (the
 continuous closed loop is exactly diagonal), and it shows as the linear
 prediction's off-axis response.
 
-For comparison, the same method without the actuators (the thesis's design:
-Parashar's four roots on the four-state plant) flies through the same
-actuators: its interaction is the measured cost of ignoring them.
+The law judged is the robust one (issue 19): the same method on that plant with,
+in front of each actuator, a first-order model of the loop delay
+(autopilots/delay_decoupling.py). A decoupling law cancels the rudder's and the
+sideslip's rolling moments with the aileron as they arise; a delay shifts that
+answer, and the law above (today's) loses about 1.9 % of interaction per frame
+of delay: 0.93 % with the hold's half frame alone, 2.85 % on the JSBSim plant,
+which applies the commands one frame late. The robust law models 1.5 frames
+(7.5 ms: the hold plus one frame, the JSBSim plant's and the campaign's mean
+computation delay) and runs the delay model itself (two controller states), so
+that on the model with that delay the decoupling is exact. Its extra roots
+come from a search over the extra roots and the modelled delay
+(tools/x15_robust_trade.py): phi -60 rad/s (a faster phi root shortens the phi
+channel's answer to a mistimed aileron and halves the interaction per frame of
+mismatch against -20), beta -5 as before, and -1/tau for the delay model in
+each channel. Flown: 0.95 % on flightsim's plant (half a frame, one frame less
+than modelled), 0.13 % on JSBSim's.
+
+For comparison, today's law (actuators, no delay model) and the same method
+without the actuators (the thesis's design: Parashar's four roots on the
+four-state plant) fly through the same actuators: the cost of ignoring the
+delay, and of ignoring the actuators.
+
+Campaign (``flightsim campaign x15-lateral-decoupling``): the robust law on the
+dispersed aircraft, with the requirements of ``REQUIREMENTS``. With the computation
+delay alone it meets them; with the default dispersions no law of this form can:
+the 29 s phi root (Parashar's -0.0346) holds the bank angle so softly that a
+rolling-moment error of 1 % (Cl_deltaR, Cl_deltaA, Cl_beta) rolls a steady 1 deg
+sideslip by several degrees (limit 0.02 deg), and the 0.05 deg sensor biases
+and engagement offsets are 5 % of the 1 deg step on metrics that measure the
+perturbation from trim (issue 19 note).
 
 The thesis, like the default run, flies on a flat Earth. ``--planet round|wgs84
 [--latitude-deg --longitude-deg --heading-deg]`` flies the same condition on that planet
@@ -45,12 +72,14 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import control as ct
 import numpy as np
 import scipy.optimize
 from flightsim.analysis.linearize import LinearModel, linearize
 from flightsim.analysis.trim import TrimPoint, trim
+from flightsim.autopilots import delay_decoupling as dd
 from flightsim.autopilots import falb_wolovich as fw
 from flightsim.autopilots.base import LinearAutopilot
 from flightsim.closedloop import metrics as mt
@@ -60,7 +89,12 @@ from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.units import DEG
 from flightsim.scenario.base import RunOptions, Scenario
-from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric
+from flightsim.scenario.campaign import (
+    CampaignCase,
+    CampaignLeg,
+    CampaignMetric,
+    CampaignRequirement,
+)
 from flightsim.scenario.planet import Where, WhereError
 from flightsim.scenario.results import ScenarioError, ScenarioResult
 from flightsim.scenarios._common import (
@@ -82,6 +116,20 @@ PHI_ACTUATOR_ROOT = -20.0
 BETA_ACTUATOR_ROOT = -5.0
 #: control rate, Hz (one RK4 step per frame)
 RATE_HZ = 200.0
+#: the robust law (autopilots/delay_decoupling.py): the loop delay it models, s, and its extra
+#: roots, as the search over them (tools/x15_robust_trade.py, delay_decoupling.search and
+#: .choose) picks: the sampled linear loop flown at 0, 1 and 2 frames of computation delay
+#: (flightsim's plant, JSBSim's, the campaign's upper end); among the candidates within
+#: SEARCH_TOLERANCE of the least worst-case off-axis peak, the largest disk margin, then delay
+#: margin, then the slowest roots. The pick: 7.5 ms (the hold's half frame plus one frame,
+#: JSBSim's), phi -60 (-80 gives the same margins; -20, today's, twice the peak per frame of
+#: mismatch), beta -5 (the rate limit, above; -3 loses disk margin)
+DESIGN_DELAY_S = 1.5 / RATE_HZ
+ROBUST_PHI_ROOT = -60.0
+ROBUST_BETA_ROOT = -5.0
+SEARCH_EXTRA_ROOTS = {"phi": [-20.0, -40.0, -60.0, -80.0], "beta": [-3.0, -5.0]}
+SEARCH_TAUS_S = [1.0 / RATE_HZ, 1.5 / RATE_HZ, 2.0 / RATE_HZ]
+SEARCH_TOLERANCE = 0.002
 #: short-period damping the pitch-rate damper is tuned for
 SHORT_PERIOD_DAMPING = 0.5
 #: the pass-criteria step, rad; when it starts, s; how long a flight lasts, s
@@ -96,8 +144,25 @@ INTERACTION_LIMIT = 0.02
 TRACKING_LIMIT = 0.02
 #: a campaign flight, s (the interaction peaks come within the first 30 s after the step)
 CAMPAIGN_DURATION = 30.0
+#: the campaign's nominal computation delay, frames: the mean of its dispersion (one frame, as
+#: JSBSim applies the commands); the tracking reference is the linear prediction with it
+CAMPAIGN_NOMINAL_DELAY_FRAMES = 1.0
 #: steady-state error limit (full length only: the phi channel needs ~150 s to settle)
 SSE_LIMIT = 0.02
+
+HERE = Path(__file__).parent
+DEFAULT_DISPERSIONS = "x15_lateral_decoupling.dispersions.toml"
+#: the robustness requirements (issue 19): every limit met with a probability of at least 0.95 on
+#: the lower end of the 95 % Clopper-Pearson interval, at 1,000 samples; with the default
+#: dispersions, and with the computation delay alone (the dispersion the law is designed for)
+REQUIREMENTS = (
+    CampaignRequirement(0.95, confidence=0.95, n=1000,
+                        description="P(every limit met) >= 0.95, lower 95 % bound, default dispersions"),
+    CampaignRequirement(0.95, confidence=0.95, n=1000,
+                        dispersions="x15_lateral_decoupling.delay.dispersions.toml",
+                        description="P(every limit met) >= 0.95, lower 95 % bound, the computation "
+                                    "delay alone (0-2 frames)"),
+)
 
 LAT = ["beta", "phi", "p", "r"]
 ACT = ["act_aileron", "act_rudder"]
@@ -119,6 +184,7 @@ class Law:
     design: fw.FalbWolovichDesign
     states: list[str]
     autopilot: LinearAutopilot
+    delay: dd.DelayDecoupling | None = None
 
 
 # ------------------------------------------------------------------------------ set-up
@@ -166,9 +232,13 @@ def pitch_damper_gain(tp: TrimPoint, zeta: float = SHORT_PERIOD_DAMPING) -> tupl
 
 
 def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
-    """The augmented design and the thesis's (no actuators), each with the pitch damper."""
+    """The robust design (delay model), today's augmented design and the thesis's (no actuators),
+    each with the pitch damper."""
     aug = linearize(tp, states=LAT + ACT, axes="stability", inputs=["aileron", "rudder"],
                     outputs=list(CHANNELS))
+    robust = dd.design(aug.sys, {"phi": [*PHI_ROOTS, ROBUST_PHI_ROOT],
+                                 "beta": [*BETA_ROOTS, ROBUST_BETA_ROOT]}, DESIGN_DELAY_S,
+                       dc_gain={"phi": 1.0, "beta": 1.0})
     lat = linearize(tp, states=LAT, axes="stability", inputs=["aileron", "rudder"],
                     outputs=list(CHANNELS))
     d_aug = fw.design(aug.sys, poles={"phi": [*PHI_ROOTS, PHI_ACTUATOR_ROOT],
@@ -176,8 +246,40 @@ def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
                       dc_gain={"phi": 1.0, "beta": 1.0})
     d_th = fw.design(lat.sys, poles={"phi": list(PHI_ROOTS), "beta": list(BETA_ROOTS)},
                      dc_gain={"phi": 1.0, "beta": 1.0})
-    return {"augmented": _law("augmented", "designed with the actuators", d_aug, LAT + ACT, k_q),
+    return {"robust": _robust_law(robust, k_q),
+            "augmented": _law("augmented", "designed with the actuators", d_aug, LAT + ACT, k_q),
             "thesis": _law("thesis", "thesis's design (no actuators)", d_th, LAT, k_q)}
+
+
+def lateral_controller(law: Law) -> ct.StateSpace:
+    """The law's lateral part as a system: inputs ``phi_cmd, beta_cmd`` then ``LAT + ACT``,
+    outputs aileron and rudder (the gains of a law without actuators are zero on them)."""
+    if law.delay is not None:
+        return law.delay.controller()
+    states = LAT + ACT
+    K = np.zeros((2, 2 + len(states)))
+    K[:, :2] = law.design.G
+    for j, s in enumerate(law.states):
+        K[:, 2 + states.index(s)] = law.design.F[:, j]
+    return ct.ss(np.zeros((0, 0)), np.zeros((0, K.shape[1])), np.zeros((2, 0)), K,
+                 inputs=[f"{c}_cmd" for c in CHANNELS] + states, outputs=["aileron", "rudder"])
+
+
+def _robust_law(law: dd.DelayDecoupling, k_q: float) -> Law:
+    """The delay-model law (a dynamic controller: it runs its delay model) with the pitch damper."""
+    lat = law.controller()
+    meas = [*LAT, *ACT, "q"]
+    nc = lat.nstates
+    B = np.hstack([np.asarray(lat.B), np.zeros((nc, 1))])
+    C = np.vstack([np.asarray(lat.C), np.zeros((1, nc))])
+    D = np.zeros((3, 2 + len(meas)))
+    D[:2, :-1] = lat.D
+    D[2, -1] = k_q
+    sys_ = ct.ss(lat.A, B, C, D, inputs=[f"{c}_cmd" for c in CHANNELS] + meas, outputs=EFFECTORS,
+                 name="delay-decoupling-robust+pitch-damper")
+    ap = LinearAutopilot(sys_, rate_hz=RATE_HZ, method="zoh")
+    return Law("robust", f"robust: designed with actuators and a {1e3 * law.tau_s:g} ms delay", law.design,
+               [*LAT, *ACT, *lat.state_labels], ap, law)
 
 
 def _law(key: str, label: str, d: fw.FalbWolovichDesign, states: list[str], k_q: float) -> Law:
@@ -197,24 +299,28 @@ class X15LateralDecoupling(Scenario):
 
     name = "x15-lateral-decoupling"
     flies_on_planets = True
-    title = "X-15 lateral decoupling: Gilbert's law, designed with the actuators, on the nonlinear X-15"
+    title = ("X-15 lateral decoupling: Gilbert's law, designed with the actuators and the loop delay, "
+             "on the nonlinear X-15")
     aircraft = ("X-15 (aircraft/x15.toml) at Parashar's Table 4.1 condition: 6,000 ft/s, "
                 "qbar 200 psf, alpha 20 deg, level at 123,248 ft; aileron and rudder actuators "
                 "0.05 s with 40 deg/s rate limits")
     verifies = (
         "That a decoupling law designed on the linear model decouples the nonlinear aircraft.\n"
         "Gilbert/Falb-Wolovich state feedback, designed on the exact stability-axis linearization "
-        "(beta, phi, p, r) augmented with the aileron and rudder actuator states, with Parashar's "
+        "(beta, phi, p, r) augmented with the aileron and rudder actuator states and a first-order "
+        "model of the 7.5 ms loop delay (hold + one frame) in front of each, with Parashar's "
         "closed-loop roots (phi -0.0346, -0.693; beta -0.346 +- 3.14j) plus the root each channel "
-        "gains from its actuators (phi -20, beta -5 rad/s) and unit steady-state gains; flown at "
-        "200 Hz on the nonlinear X-15 with rate- and position-limited actuators. The longitudinal "
+        "gains from its actuators (phi -60, beta -5 rad/s) and from the delay model (-1/7.5 ms), "
+        "unit steady-state gains; flown at 200 Hz on the nonlinear X-15 with rate- and "
+        "position-limited actuators. The longitudinal "
         "axis is held by a pitch-rate damper on the elevator (short-period damping 0.5; alone "
         "0.01), the throttle at trim.\n"
         "Pass, for 1 deg phi and beta steps flown 200 s: each flight stable (completed, sampled "
         "closed loop inside the unit circle), peak off-axis response <= 2 % of the step, commanded "
         "channel within 2 % RMS (of the step) of the linear prediction, and settled within 2 % of "
-        "the command. Reported beside: the thesis's design (no actuators) flown through the same "
-        "actuators, and a 1-10 deg sweep of the step.")
+        "the command. Reported beside: today's law (no delay model, phi root -20) and the thesis's "
+        "design (no actuators) flown through the same actuators, the robust law's disk and delay "
+        "margins, and a 1-10 deg sweep of the step.")
 
     def add_arguments(self, parser) -> None:
         """``--sweep DEG,DEG,...``: the amplitudes of the sweep."""
@@ -239,7 +345,7 @@ class X15LateralDecoupling(Scenario):
         prog = options.progress
         where = Where.from_options(options)
         places = DEFAULT_PLACES if where.flat else (where,)
-        n_flights = 4 + (0 if not sweep else 4 * len(sweep)) + 1 + len(places)
+        n_flights = 6 + (0 if not sweep else 4 * len(sweep)) + 1 + len(places)
         prog.start(n_flights, "trim, linearize, design")
 
         params = where.build(load_aircraft("x15"))
@@ -260,15 +366,28 @@ class X15LateralDecoupling(Scenario):
                                    "closed_loop_poles": [[z.real, z.imag] for z in
                                                          law.design.closed_loop_poles]}
                                for k, law in laws.items()}
-        res.add("design.closed_loop_stable", laws["augmented"].design.closed_loop_stable, kind="true",
-                description="continuous design poles (Parashar's roots + actuator roots) in the LHP")
-        res.add("design.relative_degrees", float(sum(laws["augmented"].design.d)), unit="1",
-                description="sum of the augmented plant's relative degrees (2 + 2; 1 + 1 without "
-                            "actuators)")
+        res.add("design.closed_loop_stable", laws["robust"].design.closed_loop_stable, kind="true",
+                description="continuous design poles (Parashar's roots + actuator and delay-model "
+                            "roots) in the LHP")
+        res.add("design.relative_degrees", float(sum(laws["robust"].design.d)), unit="1",
+                description="sum of the relative degrees of the plant with actuators and delay "
+                            "model (3 + 3; 2 + 2 without the delay model, 1 + 1 without actuators)")
+        rob = laws["robust"].delay.robustness()
+        dm = rob.disk_margins()
+        per, alls = rob.delay_margins()
+        res.add("design.disk_margin", dm.all_loops.alpha, unit="1",
+                description=f"robust law, all loops at once at the plant input (alpha; gain "
+                            f"[{dm.all_loops.gain_margin_db[0]:+.2g}, "
+                            f"{dm.all_loops.gain_margin_db[1]:+.2g}] dB, phase "
+                            f"+-{dm.all_loops.phase_margin_deg:.3g} deg)")
+        res.add("design.delay_margin", 1e3 * alls.delay_margin_s, unit="ms",
+                description="robust law, one common delay in both loops at the plant input "
+                            "(continuous); per loop " + ", ".join(
+                                f"{d.channel} {1e3 * d.delay_margin_s:.3g} ms" for d in per))
         res.add("pitch_damper.K_q", k_q, unit="rad/(rad/s)",
                 description=f"elevator per pitch rate; short-period damping {z_open:.3f} -> "
                             f"{z_closed:.3f}")
-        g_rate = abs(laws["augmented"].design.G[:, 1]).max() * AMPLITUDE / 0.05
+        g_rate = abs(laws["robust"].design.G[:, 1]).max() * AMPLITUDE / 0.05
         res.add("beta_step.initial_surface_rate", math.degrees(g_rate), unit="deg/s",
                 description="surface rate a 1 deg beta step asks at once (G beta_cmd / tau); "
                             "the rate limit is 40 deg/s")
@@ -283,9 +402,10 @@ class X15LateralDecoupling(Scenario):
                         linear=plant, signals=SIGNALS)
                 flights[key][ch] = f
                 res.flights[f"{key}/{ch}_step"] = f
-                if key == "augmented" or ch == "beta":  # into the recording now, written while we fly on
-                    how = ("designed with actuators" if key == "augmented"
-                           else "thesis design (no actuators)")
+                if key == "robust" or ch == "beta":  # into the recording now, written while we fly on
+                    how = {"robust": "robust (actuators and delay)",
+                           "augmented": "designed with actuators"}.get(key,
+                                                                       "thesis design (no actuators)")
                     res.record_flight(f"{ch} step {AMPLITUDE / DEG:g} deg, {how}", f,
                                       {c: "rad" for c in CHANNELS})
                 self._flight_metrics(res, key, ch, f, radius, options.quick)
@@ -298,7 +418,8 @@ class X15LateralDecoupling(Scenario):
             res.data[f"interaction_matrix.{key}"] = m.to_dict()
 
         if sweep:
-            self._sweep(res, params, tp, laws, plant, flights, sweep, duration, prog)
+            self._sweep(res, params, tp, {k: laws[k] for k in ("robust", "thesis")}, plant, flights,
+                        sweep, duration, prog)
         self._planets(res, places, prog)
         if not where.flat:
             res.notes.append(f"flown on {where.label()}: trim, linearization and design redone there")
@@ -310,28 +431,29 @@ class X15LateralDecoupling(Scenario):
         return res
 
     # -- campaigns ----------------------------------------------------------------------
-    def campaign_case(self, options: RunOptions | None = None) -> CampaignCase:
-        """The augmented law, designed on the nominal model, and its 1 deg phi and beta steps
-        (``CAMPAIGN_DURATION`` s each) with the scenario's interaction and tracking limits; the
-        tracking reference is the nominal linear prediction."""
-        from pathlib import Path
-
-        # lazy: the runner (numba), as run() gets it through Scenario.fly
-        from flightsim.closedloop.flight import fly
-
+    def campaign_case(self, options: RunOptions | None = None, law_key: str = "robust") -> CampaignCase:
+        """The robust law (or ``law_key``: ``"augmented"``, today's; ``"thesis"``), designed on the
+        nominal model, and its 1 deg phi and beta steps (``CAMPAIGN_DURATION`` s each) with the
+        scenario's interaction and tracking limits; the tracking reference is the nominal linear
+        prediction with the campaign's nominal computation delay (``CAMPAIGN_NOMINAL_DELAY_FRAMES``,
+        the mean of the default file's: the sampled linear loop of
+        :func:`flightsim.autopilots.delay_decoupling.sampled_step_response`, the lateral axis
+        alone, which at this trim does not couple with the longitudinal one). The robustness
+        requirements are ``REQUIREMENTS``."""
         params = build(load_aircraft("x15"))
         tp = reference_trim(params)
         k_q, _, _ = pitch_damper_gain(tp)
-        law = lateral_laws(tp, k_q)["augmented"]
-        plant = linearize(tp, states=PLANT_STATES, axes="stability", inputs=EFFECTORS)
+        law = lateral_laws(tp, k_q)[law_key]
         dt = 1.0 / RATE_HZ
+        lat = linearize(tp, states=LAT + ACT, axes="stability", inputs=["aileron", "rudder"],
+                        outputs=list(CHANNELS)).sys
         legs = []
         for ch in CHANNELS:
             cmd = {ch: Step(AMPLITUDE, T_STEP)}
-            nominal = fly(params, tp, law.autopilot, cmd, CAMPAIGN_DURATION, dt, linear=plant,
-                          signals=SIGNALS, sensor_errors=False)
+            _, y = dd.sampled_step_response(lat, lateral_controller(law), dt, CAMPAIGN_DURATION, ch,
+                                            CAMPAIGN_NOMINAL_DELAY_FRAMES, substeps=1, t_step=T_STEP)
             legs.append(CampaignLeg(f"{ch}_step", cmd, list(CHANNELS), T_STEP,
-                                    {ch: nominal.linear_response(ch)}))
+                                    {ch: AMPLITUDE * y[:, CHANNELS.index(ch)]}))
         metrics = [CampaignMetric("phi_step.interaction", "%", 100 * INTERACTION_LIMIT,
                                   description="peak |beta| over the phi step / step"),
                    CampaignMetric("beta_step.interaction", "%", 100 * INTERACTION_LIMIT,
@@ -344,15 +466,15 @@ class X15LateralDecoupling(Scenario):
                                   description="both flights flew their whole length")]
         units = {m: ("rad/s" if m in ("p", "q", "r") else "rad") for m in law.autopilot.measurements}
         return CampaignCase(self.name, params, tp, law.autopilot, dt, CAMPAIGN_DURATION, legs, metrics,
-                            campaign_metrics, dict(SIGNALS),
-                            Path(__file__).with_name("x15_lateral_decoupling.dispersions.toml"), units,
-                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s")
+                            campaign_metrics, dict(SIGNALS), HERE / DEFAULT_DISPERSIONS, units,
+                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s",
+                            requirements=list(REQUIREMENTS))
 
     def _planets(self, res: ScenarioResult, places, prog) -> None:
         """The flat Earth against the round and rotating Earth (an additive, reported section;
         flown on flightsim's model whatever the plant: the JSBSim export has no planet)."""
         def design(tp):
-            law = lateral_laws(tp, pitch_damper_gain(tp)[0])["augmented"]
+            law = lateral_laws(tp, pitch_damper_gain(tp)[0])["robust"]
             return law.autopilot, linearize(tp, states=PLANT_STATES, axes="stability",
                                             inputs=EFFECTORS)
 
@@ -373,10 +495,10 @@ class X15LateralDecoupling(Scenario):
     def _flight_metrics(self, res: ScenarioResult, key: str, ch: str, f: Flight, radius: float,
                         quick: bool) -> None:
         off = "beta" if ch == "phi" else "phi"
-        pre = f"{ch}_step" if key == "augmented" else f"thesis.{ch}_step"
+        pre = f"{ch}_step" if key == "robust" else f"{key}.{ch}_step"
         y, o = f.response(ch), f.response(off)
         ylin, olin = f.linear_response(ch), f.linear_response(off)
-        checked = key == "augmented"
+        checked = key == "robust"
         res.add(f"{pre}.stable", bool(f.completed and radius < 1.0), kind="true" if checked else "max",
                 description=f"{f.reason}; sampled closed loop max |z| = {radius:.6f}")
         inter = mt.peak_abs(f.t, o, T_STEP) / AMPLITUDE
@@ -412,7 +534,8 @@ class X15LateralDecoupling(Scenario):
 
     def _comparison(self, res: ScenarioResult, flights) -> None:
         rows = []
-        for key, lab in (("augmented", "designed with the actuators"),
+        for key, lab in (("robust", "robust: actuators and delay"),
+                         ("augmented", "designed with the actuators"),
                          ("thesis", "thesis's design, no actuators")):
             f_phi, f_beta = flights[key]["phi"], flights[key]["beta"]
             rows.append([lab,
@@ -423,7 +546,7 @@ class X15LateralDecoupling(Scenario):
         res.tables.append(text_table(
             ["1 deg steps through the actuators", "beta on phi step %", "phi on beta step %",
              "linear: phi on beta step %", "beta step: s at a limit"], rows,
-            title="The cost of ignoring the actuators (peak off-axis over the step)"))
+            title="The cost of ignoring the delay, and the actuators (peak off-axis over the step)"))
 
     def _sweep(self, res, params, tp, laws, plant, flights, sweep, duration, prog) -> None:
         table = {}
@@ -463,7 +586,7 @@ class X15LateralDecoupling(Scenario):
             ["design", "step deg", "beta on phi step %", "phi on beta step %", "beta rms vs lin %",
              "beta step: s at a limit", "flight"], rows, left=(0, 6),
             title="Amplitude sweep: peak off-axis over the step (interaction), nonlinear flights"))
-        aug = table["augmented"]
+        aug = table["robust"]
         k_max = max((k for k, v in enumerate(aug["beta_step.phi_over_beta"])
                      if v <= INTERACTION_LIMIT and aug["status"][k] == "ok"), default=None)
         res.add("sweep.largest_decoupled_step", sweep[k_max] if k_max is not None else 0.0,
@@ -474,7 +597,8 @@ class X15LateralDecoupling(Scenario):
 
     def _pngs(self, res, flights, directory) -> None:
         chans = [angle("phi", "φ"), angle("beta", "β")]
-        for key, title in (("augmented", "X-15, Gilbert's law designed with the actuators"),
+        for key, title in (("robust", "X-15, the robust law: actuators and delay in the design"),
+                           ("augmented", "X-15, Gilbert's law designed with the actuators"),
                            ("thesis", "X-15, the thesis's law (no actuators) through the actuators")):
             cells = {}
             for ch in CHANNELS:
@@ -492,7 +616,7 @@ class X15LateralDecoupling(Scenario):
         if sw:
             a = sw["amplitudes_deg"]
             series = {}
-            for key, lab in (("augmented", "with actuators"), ("thesis", "thesis, no actuators")):
+            for key, lab in (("robust", "robust"), ("thesis", "thesis, no actuators")):
                 t = sw[key]
                 ok = np.array([s == "ok" for s in t["status"]])
                 for m, ml in (("beta_step.phi_over_beta", "phi on beta step"),
