@@ -118,7 +118,7 @@ def servo_transducer(params: Params) -> tuple[list[Zpk], list[Zpk]]:
 def flown_plant(tp: TrimPoint) -> LinearModel:
     """The plant the runner flies, linearized: aircraft, elevator actuator, engine, transducer."""
     p = tp.params
-    aux = ["act_elevator", "eng_J47"] + [f"sens_{c}" for c in CHANNELS if f"sens_{c}" in p._sidx]
+    aux = ["act_elevator", "eng_J47"] + [f"sens_{c}" for c in CHANNELS if f"sens_{c}" in p.state_indices]
     return linearize(tp, states=AIRCRAFT_STATES + aux, inputs=list(INPUTS), outputs=list(CHANNELS))
 
 

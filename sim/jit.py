@@ -26,7 +26,10 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-_COMPILES = re.compile(rb"^\s*(?:import numba|from numba\b|from \S*jit import numba)", re.MULTILINE)
+#: a module that compiles kernels, or whose numbers or functions kernels compile in (it says so on a
+#: line of its own: ``# compiled into the kernels``)
+_COMPILES = re.compile(
+    rb"^\s*(?:import numba|from numba\b|from \S*jit import numba|# compiled into the kernels$)", re.MULTILINE)
 #: the name of a keyed cache folder (:func:`cache_folder`)
 _KEYED = re.compile(r"numba-[0-9a-f]{16}")
 #: how many caches of earlier sources are kept beside the current one

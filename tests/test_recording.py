@@ -412,7 +412,7 @@ def test_a_flights_rows_and_layout_record_the_same_as_its_log(f86, tmp_path):
     log = flight(f86, duration=1.0)
     lay = layout_of(f86)
     assert lay.state_names == tuple(f86.state_names) and lay.input_names == tuple(f86.input_names)
-    assert lay.sidx == f86._sidx and lay.yidx == f86._yidx
+    assert lay.sidx == f86.state_indices and lay.yidx == f86.output_indices
     assert (lay.nx, lay.ny, lay.nu) == (f86.nx, f86.ny, f86.nu)
     ctl = f86.aircraft.controls["elevator"]
     assert (lay.controls["elevator"].kind, lay.controls["elevator"].min, lay.controls["elevator"].max) == (

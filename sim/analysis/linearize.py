@@ -458,7 +458,7 @@ def linearize(
     names, axes = resolve_states(params, states, axes, with_actuators)
     in_names = list(params.input_names) if inputs is None else list(inputs)
     for n in in_names:
-        if n not in params._uidx:
+        if n not in params.input_indices:
             raise LinearizationError(f"unknown input {n!r}; known: {', '.join(params.input_names)}")
     if len(set(in_names)) != len(in_names):
         raise LinearizationError(f"input names repeated: {in_names}")
@@ -549,13 +549,13 @@ def _output_spec(params: Params, states: list[str], outputs: list[str]) -> list[
         cn = _canonical(n)
         if cn in _SLOT:
             spec.append(("coord", cn))
-        elif n in params._sidx and params._sidx[n] >= dyn.N_RIGID:
-            spec.append(("state", params._sidx[n]))
-        elif n in sensor_signal and f"sens_{n}" in params._sidx and f"sens_{n}" not in states:
+        elif n in params.state_indices and params.state_indices[n] >= dyn.N_RIGID:
+            spec.append(("state", params.state_indices[n]))
+        elif n in sensor_signal and f"sens_{n}" in params.state_indices and f"sens_{n}" not in states:
             # without its transducer state a sensor reads its signal directly
             spec.append(("output", params.output_index(sensor_signal[n])))
-        elif n in params._yidx:
-            spec.append(("output", params._yidx[n]))
+        elif n in params.output_indices:
+            spec.append(("output", params.output_indices[n]))
         else:
             known = sorted(set(_SLOT) | set(ALIASES)) + params.output_names
             raise LinearizationError(f"unknown output {n!r}; known: {', '.join(known)}")

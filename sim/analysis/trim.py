@@ -238,7 +238,8 @@ class TrimPoint:
                 flight[f"{k}_deg"] = math.degrees(v)
         keys = ("V", "alpha", "beta", "qbar", "mach", "gamma", "nz", "ay", "thrust", "CL", "CD", "CX",
                 "CZ", "Cm")
-        outs = {k: float(self.y[self.params._yidx[k]]) for k in keys if k in self.params._yidx}
+        yi = self.params.output_indices
+        outs = {k: float(self.y[yi[k]]) for k in keys if k in yi}
         return {
             "aircraft": self.params.aircraft.name,
             "condition": self.condition.to_dict(),
@@ -274,7 +275,7 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
     arrays = params.arrays
     kernel = dyn.evaluate
     for k in range(n):
-        kernel(0.0, X[k], U[k], *arrays, XD[k], Y[k], CW[k])
+        kernel(0.0, X[k], U[k], arrays, XD[k], Y[k], CW[k])
     return XD, Y
 
 
@@ -327,7 +328,7 @@ def internal_states(params: Params, c: dict, base: np.ndarray, U: np.ndarray,
     X[:, dyn.X_RATE] = c["p"]
     X[:, dyn.X_RATE + 1] = c["q"]
     X[:, dyn.X_RATE + 2] = c["r"]
-    _, _, _, _, act, eng, _, _ = params.arrays
+    act, eng = params.arrays.act, params.arrays.eng
     aux = aux or {}
     for i in range(params.nu):
         if act[i, dyn.A_TYPE] > 0:
@@ -522,7 +523,7 @@ def _setup(params: Params, cond: FlightCondition, fixed_controls: dict) -> _Prob
         if name not in fixed_controls:
             free.append(i)
             unknowns.append(name)
-    act = params.arrays[4]
+    act = params.arrays.act
     lo = np.array([act[i, dyn.A_MIN] for i in free])
     hi = np.array([act[i, dyn.A_MAX] for i in free])
     base = make_state(params, V, h, controls=u_fixed)

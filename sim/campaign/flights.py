@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from flightsim.campaign.sample import Prepared, fly_sample
-from flightsim.closedloop.flight import STATUS, Flight, _held, _signal_values, setup_flight
+from flightsim.closedloop.flight import STATUS, Flight, held, setup_flight, signal_values
 from flightsim.core.params import evaluate
 from flightsim.core.simulate import FlightLog
 from flightsim.scenario import recording as sr
@@ -26,7 +26,7 @@ def sample_flights(prep: Prepared, disp, seed: int, k: int) -> list[tuple[str, F
     params, ap = case.params, case.autopilot
     row, results = fly_sample(prep, disp, seed, k, log=True)
     _, y0 = evaluate(0.0, prep.x0, prep.u0, params)
-    z0 = _signal_values(params, prep.x0, y0)
+    z0 = signal_values(params, prep.x0, y0)
     out = []
     for leg, r in zip(case.legs, results, strict=True):
         X, Y, U, _ = r.log
@@ -39,7 +39,7 @@ def sample_flights(prep: Prepared, disp, seed: int, k: int) -> list[tuple[str, F
                               "duration": case.duration, "planet": params.env.planet,
                               "campaign_seed": int(seed), "campaign_sample": int(k)})
         f = Flight(log=log, commands=ap.commands, measurements=ap.measurements, effectors=ap.effectors,
-                   command_values=_held(su.R, prep.spf, rows),
+                   command_values=held(su.R, prep.spf, rows),
                    measured=np.zeros((rows, len(ap.measurements))),
                    controller_output=np.zeros((rows, len(ap.effectors))), trim=su.trim,
                    signals={a: b for a, b in su.sig.items() if a != b}, linear=None, reason=r.reason,

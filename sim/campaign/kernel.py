@@ -19,10 +19,12 @@ with what a campaign disperses and nothing it does not need:
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
-from flightsim.closedloop.flight import _law_step, _measure
+from flightsim.closedloop.flight import law_step, measure, wrap_angle_kernel
 from flightsim.core import dynamics as dyn
-from flightsim.core.integrate import _check, rk4_step
+from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_step
 from flightsim.jit import numba
 
 #: stats columns per monitored signal: peak |.| from k_from, sum of squares against the reference,
@@ -44,20 +46,45 @@ def _signal(y, x, i, ny, nx):
     return y[dyn.Y_R] * ca - y[dyn.Y_P] * sa
 
 
+class Delays(NamedTuple):
+    """Computation delay ``steps + frac`` (simulation steps) and sensor delay ``frames + frac``
+    (control frames), each split into its whole part and its fraction."""
+
+    steps: int
+    frac: float
+    frames: int
+    frame_frac: float
+
+
+class Monitor(NamedTuple):
+    """The monitored signals: indices into ``[y, x, p_s, r_s]``, trim values, wrapped (bool), and
+    the reference each is compared with (one row per step)."""
+
+    idx: np.ndarray
+    trim: np.ndarray
+    wrap: np.ndarray
+    ref: np.ndarray
+
+
 @numba.njit(cache=True, error_model="numpy", nogil=True)
-def fly_leg(dt, spf, n, pf, terms, tabi, tabf, act, eng, sen, prg, env, LA, LB, LC, LD, x0, utrim,
-            eidx, midx, mtrim, mwrap, R, NZ, gust, wind0, cw, cf, lag_a, sw, sf, mon_idx, mon_trim,
-            mon_wrap, mon_ref, k_from, stats, log, X, Y, U):
+def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, wind0, delays, lag_a,
+            monitor, k_from, stats, log, X, Y, U):
     """Fly ``n`` steps; returns ``(rows, status)`` (rows = n + 1 when completed; status as
-    :data:`flightsim.closedloop.flight.STATUS`). ``stats[j]`` gets peak, sum of squares, final
-    value and unwrapped peak of monitored signal j (perturbations; phi-like signals wrapped)."""
+    :data:`flightsim.core.integrate.STATUS`). ``stats[j]`` gets peak, sum of squares, final
+    value and unwrapped peak of monitored signal j (perturbations; phi-like signals wrapped).
+
+    ``model`` is written (the wind in ``pf``): pass a copy."""
+    pf = model.pf
+    midx = sensing.idx
+    cw, cf, sw, sf = delays
+    mon_idx, mon_trim, mon_wrap, mon_ref = monitor
     nx = x0.shape[0]
     nu = utrim.shape[0]
     ny = Y.shape[1]
     nm = midx.shape[0]
     ne = eidx.shape[0]
     nmon = mon_idx.shape[0]
-    nc = LA.shape[0]
+    nc = law.A.shape[0]
     x = x0.copy()
     xp = np.empty(nx)
     y = np.empty(ny)
@@ -89,14 +116,13 @@ def fly_leg(dt, spf, n, pf, terms, tabi, tabf, act, eng, sen, prg, env, LA, LB, 
     for i in range(3):
         pf[dyn.P_WIND + i] = wind0[i]
     has_gust = gust.shape[0] > 0
-    status = 0
+    status = ST_COMPLETED
     rows = n + 1
     for k in range(n):
         t = k * dt
         if k % spf == 0:
             f = k // spf
-            _measure(t, x, ua, pf, terms, tabi, tabf, act, eng, sen, prg, xd_s, y_s, cwork, midx, mtrim,
-                     mwrap, NZ[f], m)
+            measure(t, x, ua, model, xd_s, y_s, cwork, sensing, NZ[f], m)
             for j in range(nm):
                 if f == 0 or lag_a[j] == 1.0:  # no lag: the measurement itself, bit for bit
                     mf[j] = m[j]
@@ -110,9 +136,9 @@ def fly_leg(dt, spf, n, pf, terms, tabi, tabf, act, eng, sen, prg, env, LA, LB, 
                     md[j] = mring[fa % Ls, j]
                 else:
                     md[j] = (1.0 - sf) * mring[fa % Ls, j] + sf * mring[fb % Ls, j]
-            ok = _law_step(LA, LB, LC, LD, R[f], md, w, e, xc, xcn)
+            ok = law_step(law, R[f], md, w, e, xc, xcn)
             if not ok:
-                status = 9
+                status = ST_CONTROLLER
                 rows = k + 1
                 break
             for i in range(nu):
@@ -145,11 +171,10 @@ def fly_leg(dt, spf, n, pf, terms, tabi, tabf, act, eng, sen, prg, env, LA, LB, 
         for i in range(nx):
             xp[i] = x[i]
         if cf > 0.0:
-            rk4_step(t, x, ub, cf * dt, pf, terms, tabi, tabf, act, eng, sen, prg, y, work)
-            rk4_step(t + cf * dt, x, ua, (1.0 - cf) * dt, pf, terms, tabi, tabf, act, eng, sen, prg, y2,
-                     work)
+            rk4_step(t, x, ub, cf * dt, model, y, work)
+            rk4_step(t + cf * dt, x, ua, (1.0 - cf) * dt, model, y2, work)
         else:
-            rk4_step(t, x, ua, dt, pf, terms, tabi, tabf, act, eng, sen, prg, y, work)
+            rk4_step(t, x, ua, dt, model, y, work)
         if log:
             for i in range(nx):
                 X[k, i] = xp[i]
@@ -157,19 +182,19 @@ def fly_leg(dt, spf, n, pf, terms, tabi, tabf, act, eng, sen, prg, env, LA, LB, 
                 Y[k, i] = y[i]
             for i in range(nu):
                 U[k, i] = ua[i]
-        st = _check(xp, y, env)
-        if st != 0:
+        st = check(xp, y, env)
+        if st != ST_COMPLETED:
             status = st
             rows = k + 1
             break
         for j in range(nmon):
             v = _signal(y, xp, mon_idx[j], ny, nx) - mon_trim[j]
             if mon_wrap[j]:
-                v = (v + np.pi) % (2.0 * np.pi) - np.pi
+                v = wrap_angle_kernel(v)
                 if k == 0:
                     unw[j] = v
                 else:
-                    unw[j] += (v - unw[j] + np.pi) % (2.0 * np.pi) - np.pi
+                    unw[j] += wrap_angle_kernel(v - unw[j])
             else:
                 unw[j] = v
             if k >= k_from:
@@ -182,9 +207,9 @@ def fly_leg(dt, spf, n, pf, terms, tabi, tabf, act, eng, sen, prg, env, LA, LB, 
             d = v - mon_ref[k, j]
             stats[j, ST_SUMSQ] += d * d
             stats[j, ST_FINAL] = v
-    if status == 0:  # the last row: outputs at the final state (checked, as the runner does)
-        dyn.evaluate(n * dt, x, ua, pf, terms, tabi, tabf, act, eng, sen, prg, xd_s, y_s, cwork)
-        status = _check(x, y_s, env)
+    if status == ST_COMPLETED:  # the last row: outputs at the final state (checked, as the runner does)
+        dyn.evaluate(n * dt, x, ua, model, xd_s, y_s, cwork)
+        status = check(x, y_s, env)
         if log:
             for i in range(nx):
                 X[n, i] = x[i]

@@ -17,18 +17,21 @@ from dataclasses import dataclass
 import numpy as np
 from flightsim.campaign import turbulence as tb
 from flightsim.campaign.dispersions import Dispersions
-from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, fly_leg
+from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, Delays, Monitor, fly_leg
 from flightsim.closedloop.flight import (
-    _signal_values,
-    _stop_reason,
+    Law,
+    Sensing,
     setup_flight,
     signal_index,
+    signal_values,
     steps_per_frame,
+    stop_reason,
     trim_vectors,
 )
 from flightsim.core import dynamics as dyn
+from flightsim.core.dynamics import Model
 from flightsim.core.integrate import envelope_vector
-from flightsim.core.params import _COEF_ROW, evaluate
+from flightsim.core.params import COEF_ROW, evaluate
 from flightsim.core.state import body_velocity, euler_from_quaternion, quaternion_from_euler
 
 
@@ -84,7 +87,7 @@ def prepare(case) -> Prepared:
     spf = steps_per_frame(ap, dt)
     x0, u0 = trim_vectors(params, case.trim)
     _, y0 = evaluate(0.0, x0, u0, params)
-    z0 = _signal_values(params, x0, y0)
+    z0 = signal_values(params, x0, y0)
     legs = []
     su = None
     for leg in case.legs:
@@ -107,7 +110,7 @@ def prepare(case) -> Prepared:
     slot = {}
     row = 0
     for coef, block in ac.terms.items():
-        r = _COEF_ROW[coef]
+        r = COEF_ROW[coef]
         for var in block:
             if var == "alphadot_hat":
                 slot[(coef, var)] = ("pf", dyn.P_CA + r)
@@ -258,7 +261,8 @@ class LegResult:
 def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = False) -> list[LegResult]:
     """Fly every leg of a dispersed sample."""
     out = []
-    A, B, C, D = prep.law
+    law = Law(*prep.law)
+    sensing = Sensing(prep.midx, prep.mtrim, prep.mwrap)
     params = prep.case.params
     nx, ny, nu = params.nx, params.ny, params.nu
     cw = int(math.floor(si.cdelay_steps + 1e-12))
@@ -278,24 +282,24 @@ def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = 
                             prep.n, rng)
         else:
             gust = np.zeros((0, 3))
-        arrays = tuple(a.copy() for a in si.arrays)  # the kernel writes the wind into pf
+        model = Model(*(a.copy() for a in si.arrays))  # the kernel writes the wind into pf
         stats = np.zeros((len(leg.monitor), N_STATS))
         rows_alloc = prep.n + 1 if log else 1
         X = np.zeros((rows_alloc, nx))
         Y = np.zeros((rows_alloc, ny))
         U = np.zeros((rows_alloc, nu))
-        rows, status = fly_leg(prep.dt, prep.spf, prep.n, *arrays, prep.env, A, B, C, D, si.x0, prep.u0,
-                               prep.eidx, prep.midx, prep.mtrim, prep.mwrap, leg.R, NZ, gust, si.wind, cw,
-                               cf, si.lag_a, sw, sf, leg.mon_idx, leg.mon_trim, leg.mon_wrap, leg.mon_ref,
-                               leg.k_from, stats, log, X, Y, U)
+        rows, status = fly_leg(prep.dt, prep.spf, prep.n, model, prep.env, law, si.x0, prep.u0, prep.eidx,
+                               sensing, leg.R, NZ, gust, si.wind, Delays(cw, cf, sw, sf), si.lag_a,
+                               Monitor(leg.mon_idx, leg.mon_trim, leg.mon_wrap, leg.mon_ref), leg.k_from,
+                               stats, log, X, Y, U)
         if status == 0:
             reason = "completed"
         else:
             t = (rows - 1) * prep.dt
             yrow = Y[rows - 1] if log else np.full(ny, np.nan)
-            reason = (_stop_reason(params, status, t, yrow, prep.env, np.full(len(prep.eidx), np.nan),
+            reason = (stop_reason(params, status, t, yrow, prep.env, np.full(len(prep.eidx), np.nan),
                                    prep.case.autopilot.effectors).split(":")[0] if not log else
-                      _stop_reason(params, status, t, yrow, prep.env, np.full(len(prep.eidx), np.nan),
+                      stop_reason(params, status, t, yrow, prep.env, np.full(len(prep.eidx), np.nan),
                                    prep.case.autopilot.effectors))
         out.append(LegResult(leg.name, rows, status, reason, stats,
                              (X[:rows], Y[:rows], U[:rows], NZ) if log else None))

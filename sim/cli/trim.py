@@ -174,7 +174,7 @@ def _print_trim(tp) -> None:
         shown = f"{math.degrees(v):.6g} deg" if s.unit == "rad" else f"{v:.6g}"
         print(f"  {s.name:10s} {shown}")
     for k in ("qbar", "mach", "nz", "thrust", "CL", "CD", "CX", "CZ"):
-        if k in tp.params._yidx:
+        if k in tp.params.output_indices:
             print(f"  {k:10s} {tp.output(k):.6g}")
     print(f"  largest acceleration residual {tp.max_acceleration_residual:.3g}; solved for "
           f"{', '.join(tp.free)} in {tp.iterations} iterations")

@@ -38,6 +38,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import control as ct
 import numpy as np
@@ -45,8 +46,29 @@ import scipy.linalg
 from flightsim.autopilots.base import Autopilot, DiscreteLaw, OperatingPoint
 from flightsim.closedloop.profiles import Profile, as_profile, sample
 from flightsim.core import dynamics as dyn
-from flightsim.core.integrate import STATUS as _RK_STATUS
-from flightsim.core.integrate import _check, envelope_vector, make_work, rk4_step
+from flightsim.core.integrate import (
+    ENV_ALPHA_MAX,
+    ENV_ALPHA_MIN,
+    ENV_BETA_MAX,
+    ENV_H_MAX,
+    ENV_H_MIN,
+    ENV_V_MAX,
+    ENV_V_MIN,
+    ST_ALPHA_HIGH,
+    ST_ALPHA_LOW,
+    ST_BETA,
+    ST_COMPLETED,
+    ST_CONTROLLER,
+    ST_H_HIGH,
+    ST_H_LOW,
+    ST_V_HIGH,
+    ST_V_LOW,
+    STATUS,
+    check,
+    envelope_vector,
+    make_work,
+    rk4_step,
+)
 from flightsim.core.model import Aircraft
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.simulate import FlightInterrupted, FlightLog
@@ -54,9 +76,6 @@ from flightsim.core.units import wrap_angle
 from flightsim.jit import numba
 from flightsim.validation import check_log_size
 
-#: why a closed-loop flight stopped (index = status code)
-STATUS = _RK_STATUS + ("non-finite controller output",)
-ST_CONTROLLER = len(_RK_STATUS)
 #: derived signals the runner can measure besides outputs and states
 DERIVED = ("p_s", "r_s")
 _DERIVED_DOC = {"p_s": "roll rate, stability axes (p cos alpha + r sin alpha)",
@@ -76,13 +95,70 @@ class FlightError(ValueError):
 
 
 # ------------------------------------------------------------------------------ compiled parts
+#: :func:`flightsim.core.units.wrap_angle` compiled for the kernels (inlined: the same arithmetic)
+wrap_angle_kernel = numba.njit(cache=True, inline="always", error_model="numpy")(wrap_angle)
+
+
+class Law(NamedTuple):
+    """A discrete linear law's matrices: ``e = C xc + D w``, ``xc <- A xc + B w``, ``w = [r; m]``."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+
+class SampledPlant(NamedTuple):
+    """A linear plant sampled at the simulation step: ``P[q]``, ``G[q]`` take the state ``q``
+    steps on under a held input (``x <- P[q] x + G[q] u``); measurements ``m = Cm x + Dm u``."""
+
+    P: np.ndarray
+    G: np.ndarray
+    Cm: np.ndarray
+    Dm: np.ndarray
+
+
+class Sensing(NamedTuple):
+    """What the autopilot measures: signal indices into ``[y, x, p_s, r_s]`` (int64), their trim
+    values, and whether each is an angle whose perturbation is wrapped (bool)."""
+
+    idx: np.ndarray
+    trim: np.ndarray
+    wrap: np.ndarray
+
+
+class Record(NamedTuple):
+    """The closed loop's log, one row per step: states, outputs, inputs, controller outputs and
+    measurements."""
+
+    X: np.ndarray
+    Y: np.ndarray
+    U: np.ndarray
+    E: np.ndarray
+    M: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """Work buffers of the closed loop: the RK4 ``work`` (:func:`make_work`), the law's input
+    ``w``, output ``e``, measurements ``m`` and next state ``xcn``, and the derivatives and
+    outputs ``xd``, ``y`` of a measurement."""
+
+    work: np.ndarray
+    w: np.ndarray
+    e: np.ndarray
+    m: np.ndarray
+    xcn: np.ndarray
+    xd: np.ndarray
+    y: np.ndarray
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _measure(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw, midx, mtrim, mwrap,
-             noise, m):
+def measure(t, x, u, model, xdot, y, cw, sensing, noise, m):
     """Measurements m = signal(x, u) - trim + noise; signal index into [y, x, p_s, r_s]."""
-    dyn.evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw)
+    dyn.evaluate(t, x, u, model, xdot, y, cw)
     ny = y.shape[0]
     nx = x.shape[0]
+    midx = sensing.idx
     for j in range(midx.shape[0]):
         i = midx[j]
         if i < ny:
@@ -96,14 +172,14 @@ def _measure(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw, mi
                 v = y[dyn.Y_P] * ca + y[dyn.Y_R] * sa
             else:
                 v = y[dyn.Y_R] * ca - y[dyn.Y_P] * sa
-        d = v - mtrim[j]
-        if mwrap[j]:
-            d = (d + np.pi) % (2.0 * np.pi) - np.pi
+        d = v - sensing.trim[j]
+        if sensing.wrap[j]:
+            d = wrap_angle_kernel(d)
         m[j] = d + noise[j]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
-def _law_step(A, B, C, D, r, m, w, e, xc, xcn):
+def law_step(law, r, m, w, e, xc, xcn):
     """One frame of a discrete linear law: ``w = [r; m]``, ``e = C xc + D w``, ``xc <- A xc + B w``.
 
     Returns False when an output is not finite. The one place of this arithmetic: the
@@ -119,11 +195,11 @@ def _law_step(A, B, C, D, r, m, w, e, xc, xcn):
         w[nr + j] = m[j]
     ok = True
     for i in range(e.shape[0]):
-        e[i] = _affine_row(C, D, i, xc, w, nc, nw)
+        e[i] = _affine_row(law.C, law.D, i, xc, w, nc, nw)
         if not np.isfinite(e[i]):
             ok = False
     for i in range(nc):
-        xcn[i] = _affine_row(A, B, i, xc, w, nc, nw)
+        xcn[i] = _affine_row(law.A, law.B, i, xc, w, nc, nw)
     for i in range(nc):
         xc[i] = xcn[i]
     return ok
@@ -144,18 +220,19 @@ def _affine_row(M, N, i, x, w, nx, nw):
 
 # nogil: a recorder thread sends the rows already flown while the next segment flies
 @numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
-def _closed_loop(t0, dt, spf, k0, k1, pf, terms, tabi, tabf, act, eng, sen, prg, env, A, B, C, D, xc,
-                 utrim, eidx, midx, mtrim, mwrap, R, NZ, X, Y, U, E, M, work, w, e, m, xcn, xd_s, y_s):
+def _closed_loop(t0, dt, spf, k0, k1, model, env, law, xc, utrim, eidx, sensing, R, NZ, rec, scr):
     """RK4 with a discrete linear controller every ``spf`` steps, all compiled: steps k0 .. k1-1.
 
-    Row k of X holds the state at step k; Y, U, E, M the outputs, inputs, controller
-    outputs and measurements in force over step k. ``k0`` is a control frame
-    (a multiple of ``spf``); the controller state ``xc`` carries over between
-    segments, and the last segment (``k1 == n``) writes row n as well. Returns
-    ``(rows, status)``: ``rows == k1`` (``n + 1`` after the last) unless the flight stopped.
+    Row k of ``rec.X`` holds the state at step k; ``rec.Y``, ``U``, ``E``, ``M`` the outputs,
+    inputs, controller outputs and measurements in force over step k. ``k0`` is a control frame
+    (a multiple of ``spf``); the controller state ``xc`` carries over between segments, and the
+    last segment (``k1 == n``) writes row n as well. Returns ``(rows, status)``: ``rows == k1``
+    (``n + 1`` after the last) unless the flight stopped.
     """
+    X, Y, U, E, M = rec
+    work, w, e, m, xcn, xd_s, y_s = scr
     n = U.shape[0] - 1
-    nm = midx.shape[0]
+    nm = sensing.idx.shape[0]
     ne = eidx.shape[0]
     nx = X.shape[1]
     cw = work[6]
@@ -169,9 +246,8 @@ def _closed_loop(t0, dt, spf, k0, k1, pf, terms, tabi, tabf, act, eng, sen, prg,
         t = t0 + k * dt
         if k % spf == 0:
             f = k // spf
-            _measure(t, X[k], u, pf, terms, tabi, tabf, act, eng, sen, prg, xd_s, y_s, cw, midx, mtrim,
-                     mwrap, NZ[f], m)
-            ok = _law_step(A, B, C, D, R[f], m, w, e, xc, xcn)
+            measure(t, X[k], u, model, xd_s, y_s, cw, sensing, NZ[f], m)
+            ok = law_step(law, R[f], m, w, e, xc, xcn)
             if not ok:
                 uk = U[k]
                 if k > 0:
@@ -183,7 +259,7 @@ def _closed_loop(t0, dt, spf, k0, k1, pf, terms, tabi, tabf, act, eng, sen, prg,
                     M[k, j] = m[j]
                 for i in range(y_s.shape[0]):
                     Y[k, i] = y_s[i]
-                return k + 1, 9
+                return k + 1, ST_CONTROLLER
             u = U[k]
             for i in range(utrim.shape[0]):
                 u[i] = utrim[i]
@@ -201,31 +277,31 @@ def _closed_loop(t0, dt, spf, k0, k1, pf, terms, tabi, tabf, act, eng, sen, prg,
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t, xk, u, dt, pf, terms, tabi, tabf, act, eng, sen, prg, Y[k], work)
-        st = _check(X[k], Y[k], env)
-        if st != 0:
+        rk4_step(t, xk, u, dt, model, Y[k], work)
+        st = check(X[k], Y[k], env)
+        if st != ST_COMPLETED:
             return k + 1, st
     if k1 < n:
-        return k1, 0
-    _final_row(t0 + n * dt, n, pf, terms, tabi, tabf, act, eng, sen, prg, X, Y, U, E, M, work)
-    return n + 1, _check(X[n], Y[n], env)
+        return k1, ST_COMPLETED
+    _final_row(t0 + n * dt, n, model, rec, work)
+    return n + 1, check(X[n], Y[n], env)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _final_row(t, n, pf, terms, tabi, tabf, act, eng, sen, prg, X, Y, U, E, M, work):
+def _final_row(t, n, model, rec, work):
     """Row n: outputs at the last state under the last held inputs."""
+    X, Y, U, E, M = rec
     for i in range(U.shape[1]):
         U[n, i] = U[n - 1, i]
     for i in range(E.shape[1]):
         E[n, i] = E[n - 1, i]
     for i in range(M.shape[1]):
         M[n, i] = M[n - 1, i]
-    dyn.evaluate(t, X[n], U[n], pf, terms, tabi, tabf, act, eng, sen, prg, work[0], Y[n], work[6])
+    dyn.evaluate(t, X[n], U[n], model, work[0], Y[n], work[6])
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
-def _segment(t0, dt, k0, nsteps, u, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, U, work,
-             midx, mtrim, mwrap, noise, m, xd_s, y_s):
+def _segment(t0, dt, k0, nsteps, u, model, env, X, Y, U, work, sensing, noise, m, xd_s, y_s):
     """Steps k0 .. k0+nsteps-1 with inputs u held, then the measurements at the state reached.
 
     Returns ``(rows, status)``; rows = k0 + nsteps when nothing stopped the flight.
@@ -239,14 +315,13 @@ def _segment(t0, dt, k0, nsteps, u, pf, terms, tabi, tabf, act, eng, sen, prg, e
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t0 + k * dt, xk, uk, dt, pf, terms, tabi, tabf, act, eng, sen, prg, Y[k], work)
-        st = _check(X[k], Y[k], env)
-        if st != 0:
+        rk4_step(t0 + k * dt, xk, uk, dt, model, Y[k], work)
+        st = check(X[k], Y[k], env)
+        if st != ST_COMPLETED:
             return k + 1, st
     k = k0 + nsteps
-    _measure(t0 + k * dt, X[k], u, pf, terms, tabi, tabf, act, eng, sen, prg, xd_s, y_s, work[6], midx,
-             mtrim, mwrap, noise, m)
-    return k, 0
+    measure(t0 + k * dt, X[k], u, model, xd_s, y_s, work[6], sensing, noise, m)
+    return k, ST_COMPLETED
 
 
 # ------------------------------------------------------------------------------ records
@@ -465,17 +540,17 @@ def signal_index(params: Params, name: str) -> int:
     FlightError
         For an unknown name (the message lists what can be measured).
     """
-    if name in params._yidx:
-        return params._yidx[name]
-    if name in params._sidx:
-        return params.ny + params._sidx[name]
+    if name in params.output_indices:
+        return params.output_indices[name]
+    if name in params.state_indices:
+        return params.ny + params.state_indices[name]
     if name in DERIVED:
         return params.ny + params.nx + DERIVED.index(name)
     raise FlightError(f"unknown signal {name!r}: expected an output ({', '.join(params.output_names)}),"
                       f" a state ({', '.join(params.state_names)}) or one of {', '.join(DERIVED)}")
 
 
-def _signal_values(params: Params, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def signal_values(params: Params, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     a, p, r = y[dyn.Y_ALPHA], y[dyn.Y_P], y[dyn.Y_R]
     return np.concatenate([y, x, [p * np.cos(a) + r * np.sin(a), r * np.cos(a) - p * np.sin(a)]])
 
@@ -526,12 +601,14 @@ def _sampled(sys: ct.StateSpace, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
-def _linear_loop(P, G, Cm, Dm, LA, LB, LC, LD, R, NZ, eidx, spf, n, Xl, Ul, xp, xpn, u, m, w, e, xc, xcn):
+def _linear_loop(plant, law, R, NZ, eidx, spf, n, Xl, Ul, xp, xpn, u, m, w, e, xc, xcn):
     """The linear prediction of a discrete linear law on the sampled plant, compiled.
 
     The same arithmetic as the frame loop of :func:`predict_linear` with the law's
     ``update`` (``e = C xc + D w``, ``xc <- A xc + B w``, ``w = [commands; measurements]``).
+    ``plant`` is a :class:`SampledPlant`.
     """
+    P, G, Cm, Dm = plant
     nxp = xp.shape[0]
     nup = u.shape[0]
     nm = m.shape[0]
@@ -541,7 +618,7 @@ def _linear_loop(P, G, Cm, Dm, LA, LB, LC, LD, R, NZ, eidx, spf, n, Xl, Ul, xp, 
     while k < n:
         for i in range(nm):
             m[i] = _affine_row(Cm, Dm, i, xp, u, nxp, nup) + NZ[f, i]
-        _law_step(LA, LB, LC, LD, R[f], m, w, e, xc, xcn)
+        law_step(law, R[f], m, w, e, xc, xcn)
         for j in range(nup):
             u[j] = 0.0
         for i in range(ne):
@@ -635,10 +712,11 @@ def predict_linear(linear, autopilot: Autopilot, op: OperatingPoint, R: np.ndarr
     law = autopilot.discrete_law()
     if law is not None:  # a linear law: the frame loop below, compiled (a Python call per frame otherwise)
         nm, ne, nc = len(autopilot.measurements), len(autopilot.effectors), law.nstates
-        _linear_loop(P, G, np.ascontiguousarray(Cm), np.ascontiguousarray(Dm), law.A, law.B, law.C, law.D,
-                     np.ascontiguousarray(R, dtype=float), np.ascontiguousarray(NZ, dtype=float),
-                     np.array(eidx, dtype=np.int64), spf, n, Xl, Ul, xp, np.empty(nxp), u, np.empty(nm),
-                     np.empty(R.shape[1] + nm), np.empty(ne), np.zeros(nc), np.empty(nc))
+        plant = SampledPlant(P, G, np.ascontiguousarray(Cm), np.ascontiguousarray(Dm))
+        _linear_loop(plant, Law(law.A, law.B, law.C, law.D), np.ascontiguousarray(R, dtype=float),
+                     np.ascontiguousarray(NZ, dtype=float), np.array(eidx, dtype=np.int64), spf, n, Xl,
+                     Ul, xp, np.empty(nxp), u, np.empty(nm), np.empty(R.shape[1] + nm), np.empty(ne),
+                     np.zeros(nc), np.empty(nc))
         Yl = Xl @ C.T + Ul @ D.T
         return LinearPrediction(t=t0 + dt * np.arange(n + 1), outputs=tuple(outs), states=tuple(sts),
                                 inputs=tuple(ins), Y=Yl, X=Xl, U=Ul)
@@ -662,22 +740,22 @@ def predict_linear(linear, autopilot: Autopilot, op: OperatingPoint, R: np.ndarr
                             inputs=tuple(ins), Y=Yl, X=Xl, U=Ul)
 
 
-def _stop_reason(params: Params, status: int, t: float, y: np.ndarray, env: np.ndarray,
+def stop_reason(params: Params, status: int, t: float, y: np.ndarray, env: np.ndarray,
                  e: np.ndarray, effectors) -> str:
-    if status == 0:
+    if status == ST_COMPLETED:
         return "completed"
     head = f"{STATUS[status]} at t = {t:.6g} s"
     deg = math.degrees
-    if status in (2, 3):
-        lim = env[0] if status == 2 else env[1]
+    if status in (ST_ALPHA_LOW, ST_ALPHA_HIGH):
+        lim = env[ENV_ALPHA_MIN] if status == ST_ALPHA_LOW else env[ENV_ALPHA_MAX]
         return f"{head}: alpha = {deg(y[dyn.Y_ALPHA]):.4g} deg, limit {deg(lim):.4g} deg"
-    if status == 4:
-        return f"{head}: beta = {deg(y[dyn.Y_BETA]):.4g} deg, limit +-{deg(env[2]):.4g} deg"
-    if status in (5, 6):
-        lim = env[3] if status == 5 else env[4]
+    if status == ST_BETA:
+        return f"{head}: beta = {deg(y[dyn.Y_BETA]):.4g} deg, limit +-{deg(env[ENV_BETA_MAX]):.4g} deg"
+    if status in (ST_V_LOW, ST_V_HIGH):
+        lim = env[ENV_V_MIN] if status == ST_V_LOW else env[ENV_V_MAX]
         return f"{head}: V = {y[dyn.Y_V]:.6g} ft/s, limit {lim:.6g} ft/s"
-    if status in (7, 8):
-        lim = env[5] if status == 7 else env[6]
+    if status in (ST_H_LOW, ST_H_HIGH):
+        lim = env[ENV_H_MIN] if status == ST_H_LOW else env[ENV_H_MAX]
         return f"{head}: altitude = {y[dyn.Y_H]:.6g} ft, limit {lim:.6g} ft"
     if status == ST_CONTROLLER:
         bad = [n for n, v in zip(effectors, e, strict=True) if not np.isfinite(v)]
@@ -741,7 +819,7 @@ class FlightSetup:
                linear, reason: str, meta: dict) -> Flight:
         """The :class:`Flight` over ``log``'s rows."""
         return Flight(log=log, commands=autopilot.commands, measurements=autopilot.measurements,
-                      effectors=autopilot.effectors, command_values=_held(self.R, spf, len(log.t)),
+                      effectors=autopilot.effectors, command_values=held(self.R, spf, len(log.t)),
                       measured=measured, controller_output=controller_output, trim=self.trim,
                       signals={k: v for k, v in self.sig.items() if k != v}, linear=linear,
                       reason=reason, meta=meta)
@@ -766,10 +844,10 @@ def setup_flight(params: Params, autopilot: Autopilot, trim_point, z0: np.ndarra
     midx = np.array([signal_index(params, sig[n]) for n in autopilot.measurements], dtype=np.int64)
     cidx = [signal_index(params, sig[n]) for n in autopilot.commands]
     for e in autopilot.effectors:
-        if e not in params._uidx:
+        if e not in params.input_indices:
             raise FlightError(f"{autopilot.name} drives {e!r}, which is not a control of "
                               f"{params.aircraft.name}; controls: {', '.join(params.input_names)}")
-    eidx = np.array([params._uidx[e] for e in autopilot.effectors], dtype=np.int64)
+    eidx = np.array([params.input_indices[e] for e in autopilot.effectors], dtype=np.int64)
     commands = dict(commands or {})
     for k in commands:
         if k not in autopilot.commands:
@@ -904,7 +982,7 @@ def fly(
                    f"duration {duration:g} s at dt {dt:g} s", FlightError)
     x0, u0 = trim_vectors(params, trim_point)
     _, y0 = evaluate(t0, x0, u0, params)
-    su = setup_flight(params, autopilot, trim_point, _signal_values(params, x0, y0), u0, commands,
+    su = setup_flight(params, autopilot, trim_point, signal_values(params, x0, y0), u0, commands,
                       signals, duration, dt, spf, t0, noise, bias, sensor_errors, seed)
     eidx, midx, mtrim, mwrap, R, NZ, n = su.eidx, su.midx, su.mtrim, su.mwrap, su.R, su.NZ, su.n
 
@@ -940,7 +1018,7 @@ def fly(
     def record(rows: int, status: int) -> Flight:
         """The flight over rows 0 .. rows-1 (views), with the status it stopped with."""
         t = t0 + dt * np.arange(rows)
-        reason = _stop_reason(params, status, float(t[-1]), Y[rows - 1], env, E[rows - 1],
+        reason = stop_reason(params, status, float(t[-1]), Y[rows - 1], env, E[rows - 1],
                               autopilot.effectors)
         log = FlightLog(t=t, X=X[:rows], Y=Y[:rows], U=U[:rows], params=params, status=STATUS[status],
                         meta=dict(meta))
@@ -963,15 +1041,17 @@ def fly(
     try:
         if path == "compiled":
             xc = np.zeros(law.nstates)
-            scratch = (np.empty(nr + nm), np.empty(ne), m, np.empty(law.nstates), xd_s, y_s)
+            scr = Scratch(work, np.empty(nr + nm), np.empty(ne), m, np.empty(law.nstates), xd_s, y_s)
+            rec = Record(X, Y, U, E, M)
+            law_k = Law(law.A, law.B, law.C, law.D)
+            sensing = Sensing(midx, mtrim, mwrap)
             k = 0
             while True:
                 k1 = min(k + seg, n)
-                rows, status = _closed_loop(t0, dt, spf, k, k1, *params.arrays, env, law.A, law.B,
-                                            law.C, law.D, xc, u0, eidx, midx, mtrim, mwrap, R, NZ, X, Y,
-                                            U, E, M, work, *scratch)
+                rows, status = _closed_loop(t0, dt, spf, k, k1, params.arrays, env, law_k, xc, u0, eidx,
+                                            sensing, R, NZ, rec, scr)
                 reached[0] = rows - 1
-                if status != 0 or k1 >= n:
+                if status != ST_COMPLETED or k1 >= n:
                     break
                 segment_done(rows)
                 k = k1
@@ -989,7 +1069,7 @@ def fly(
     return flight
 
 
-def _held(R: np.ndarray, spf: int, rows: int) -> np.ndarray:
+def held(R: np.ndarray, spf: int, rows: int) -> np.ndarray:
     """Per-frame rows repeated over their steps, for ``rows`` log rows (the last row repeats)."""
     k = np.minimum(np.arange(rows) // spf, R.shape[0] - 1)
     return R[k]
@@ -1003,11 +1083,11 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
 
     With ``seg`` > 0, ``segment_done(rows)`` is called after every ``seg`` steps.
     """
-    arrays = params.arrays
-    pf, terms, tabi, tabf, act, eng, sen, prg = arrays
+    model = params.arrays
+    sensing = Sensing(midx, mtrim, mwrap)
     ne = eidx.size
     u = u0.copy()
-    _measure(t0, X[0], u, *arrays, xd_s, y_s, work[6], midx, mtrim, mwrap, NZ[0], m)
+    measure(t0, X[0], u, model, xd_s, y_s, work[6], sensing, NZ[0], m)
     k = 0
     f = 0
     while k < n:
@@ -1026,9 +1106,9 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
         u[eidx] += e
         f += 1
         noise_next = NZ[min(f, NZ.shape[0] - 1)]
-        rows, st = _segment(t0, dt, k, steps, u, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, U,
-                            work, midx, mtrim, mwrap, noise_next, m, xd_s, y_s)
-        if st != 0:
+        rows, st = _segment(t0, dt, k, steps, u, model, env, X, Y, U, work, sensing, noise_next, m, xd_s,
+                            y_s)
+        if st != ST_COMPLETED:
             return rows, st
         k += steps
         if reached is not None:
@@ -1040,4 +1120,4 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
     E[n] = E[n - 1]
     M[n] = M[n - 1]
     Y[n] = y_s
-    return n + 1, _check(X[n], Y[n], env)
+    return n + 1, check(X[n], Y[n], env)

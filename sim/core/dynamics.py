@@ -53,117 +53,110 @@ acceleration it causes. The force is affine in (alpha_dot, beta_dot), and those
 are linear in dv_b/dt, so the kernel solves that 2x2 linear system exactly
 instead of lagging alpha_dot by a step.
 
-The kernel works on flat float64 arrays made once by :mod:`flightsim.core.params`;
-all indices come from the state, input and output tables there.
+The kernel works on flat arrays made once by :mod:`flightsim.core.params` (a :class:`Model`);
+all indices come from the layout tables of :mod:`flightsim.core.signals`.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+from flightsim.core import signals as sg
 from flightsim.core.atmosphere import us76
 from flightsim.core.earth import geodetic_kernel, gravitation_kernel
 from flightsim.daveml.complex_math import atan2 as _atan2
 from flightsim.daveml.tape import H_NIN, H_NOUT, H_NREG, H_SIZE, run_tape
 from flightsim.jit import numba
 
-# --- scalar parameter vector layout (pf) -------------------------------------
-P_MASS = 0
-P_S = 1
-P_B = 2
-P_CBAR = 3
-P_RREF = 4  # 3: aero reference point minus CG, body axes, ft
-P_J = 7  # 9: inertia tensor, row-major
-P_JINV = 16  # 9: its inverse
-P_G = 25  # gravity, ft/s^2
-P_WIND = 26  # 3: steady wind, NED, ft/s (velocity of the air mass)
-P_AXES = 29  # 0 stability, 1 wind, 2 body
-P_HAS_POLAR = 30
-P_CD0 = 31
-P_K = 32
-P_CLMIN = 33
-P_PLANET = 34  # 0 flat non-rotating; 1 round or ellipsoidal, rotating (ECEF state)
-P_CA = 35  # 6: coefficient per unit alphadot_hat (linear terms)
-P_CB = 41  # 6: coefficient per unit betadot_hat
-P_G0 = 47  # standard gravity for load factors
-P_RHO_SL = 48
-# 49: unused (was a flag for outputs the inner RK stages skipped; every call now computes them all)
-P_OMEGA = 50  # planet rotation rate, rad/s (about ECEF z)
-P_GM = 51  # gravitational parameter, ft^3/s^2
-P_J2 = 52  # second zonal harmonic
-P_RE = 53  # equatorial radius, ft
-P_E2 = 54  # first eccentricity squared (0: sphere)
-P_WIND_GRAD = 55  # 3: d(wind NED)/d(altitude), (ft/s)/ft
-P_HAS_SHEAR = 58  # 1 when the wind gradient is not zero
-P_VMIN_HAT = 59  # airspeed floor (ft/s) of the rate normalisations p_hat, q_hat, r_hat
-P_FEXT = 60  # 6: external force (lbf) and moment about the CG (ft lbf), body axes
-P_SIZE = 66
+# --- the kernel's indices: plain ints, derived from the layout tables of flightsim.core.signals
+# scalar parameter vector pf (sg.PARAMETERS)
+P_MASS = sg.P["mass"]
+P_S = sg.P["S"]
+P_B = sg.P["b"]
+P_CBAR = sg.P["cbar"]
+P_RREF = sg.P["r_ref"]  # 3
+P_J = sg.P["J"]  # 9, row-major
+P_JINV = sg.P["J_inv"]  # 9
+P_G = sg.P["g"]
+P_WIND = sg.P["wind"]  # 3
+P_AXES = sg.P["axes"]
+P_HAS_POLAR = sg.P["has_polar"]
+P_CD0 = sg.P["cd0"]
+P_K = sg.P["k"]
+P_CLMIN = sg.P["cl_min"]
+P_PLANET = sg.P["planet"]
+P_CA = sg.P["c_alphadot"]  # 6
+P_CB = sg.P["c_betadot"]  # 6
+P_G0 = sg.P["g0"]
+P_RHO_SL = sg.P["rho_sl"]
+P_OMEGA = sg.P["omega"]
+P_GM = sg.P["gm"]
+P_J2 = sg.P["j2"]
+P_RE = sg.P["r_e"]
+P_E2 = sg.P["e2"]
+P_WIND_GRAD = sg.P["wind_grad"]  # 3
+P_HAS_SHEAR = sg.P["has_shear"]
+P_VMIN_HAT = sg.P["vmin_hat"]
+P_FEXT = sg.P["f_ext"]  # 6
+P_SIZE = sg.P["size"]
 
-# --- rigid-body state layout --------------------------------------------------
-X_POS = 0  # north, east, down (ft); ECEF x, y, z (ft) on a planet
-X_VEL = 3  # u, v, w (ft/s, body axes, relative to Earth)
-X_QUAT = 6  # q0..q3 (NED to body; ECEF to body on a planet)
-X_RATE = 10  # p, q, r (rad/s, body axes; relative to inertial space on a planet)
-N_RIGID = 13
+# rigid-body state (sg.RIGID_STATES; the same slots on a planet)
+X_POS = sg.X["north"]  # 3: north, east, down (ft); ECEF x, y, z (ft) on a planet
+X_VEL = sg.X["u"]  # 3: u, v, w (ft/s, body axes, relative to Earth)
+X_QUAT = sg.X["q0"]  # 4: q0..q3 (NED to body; ECEF to body on a planet)
+X_RATE = sg.X["p"]  # 3: p, q, r (rad/s, body axes; relative to inertial space on a planet)
+N_RIGID = len(sg.RIGID_STATES)
 
-# --- output vector layout (y) -------------------------------------------------
-OUTPUT_BASE = (
-    ("V", "ft/s", "true airspeed"),
-    ("alpha", "rad", "angle of attack"),
-    ("beta", "rad", "sideslip angle"),
-    ("qbar", "psf", "dynamic pressure"),
-    ("mach", "1", "Mach number"),
-    ("h", "ft", "altitude above sea level"),
-    ("phi", "rad", "roll angle"),
-    ("theta", "rad", "pitch angle"),
-    ("psi", "rad", "heading angle"),
-    ("gamma", "rad", "flight-path angle (Earth-relative)"),
-    ("p", "rad/s", "roll rate, body"),
-    ("q", "rad/s", "pitch rate, body"),
-    ("r", "rad/s", "yaw rate, body"),
-    ("alphadot", "rad/s", "rate of angle of attack"),
-    ("betadot", "rad/s", "rate of sideslip"),
-    ("ax", "ft/s^2", "specific force at the CG, body x"),
-    ("ay", "ft/s^2", "specific force at the CG, body y"),
-    ("az", "ft/s^2", "specific force at the CG, body z"),
-    ("nz", "1", "normal load factor, -az/g0"),
-    ("Fx", "lbf", "aero + thrust force, body x"),
-    ("Fy", "lbf", "aero + thrust force, body y"),
-    ("Fz", "lbf", "aero + thrust force, body z"),
-    ("L", "ft*lbf", "aero + thrust moment about the CG, body x"),
-    ("M", "ft*lbf", "aero + thrust moment about the CG, body y"),
-    ("N", "ft*lbf", "aero + thrust moment about the CG, body z"),
-    ("thrust", "lbf", "total thrust"),
-    ("C0", "1", "first aero coefficient (CD or CX)"),
-    ("C1", "1", "CY"),
-    ("C2", "1", "CL or CZ"),
-    ("C3", "1", "Cl"),
-    ("C4", "1", "Cm"),
-    ("C5", "1", "Cn"),
-    ("rho", "slug/ft^3", "air density"),
-    ("a_sound", "ft/s", "speed of sound"),
-    ("p_hat", "1", "p b / 2V (stability-axis p unless body axes)"),
-    ("q_hat", "1", "q cbar / 2V"),
-    ("r_hat", "1", "r b / 2V (stability-axis r unless body axes)"),
-    ("V_ground", "ft/s", "Earth-relative speed"),
-    ("chi", "rad", "track angle"),
-    ("lat", "rad", "geodetic latitude (0 on the flat Earth)"),
-    ("lon", "rad", "longitude (0 on the flat Earth)"),
-    ("v_north", "ft/s", "Earth-relative velocity, local north"),
-    ("v_east", "ft/s", "Earth-relative velocity, local east"),
-    ("v_down", "ft/s", "Earth-relative velocity, local down"),
-    ("g_local", "ft/s^2", "magnitude of the gravitation at the CG"),
-    ("temperature", "degR", "ambient temperature"),
-    ("pressure", "psf", "ambient pressure"),
-    ("p_e", "rad/s", "roll rate relative to the Earth, body"),
-    ("q_e", "rad/s", "pitch rate relative to the Earth, body"),
-    ("r_e", "rad/s", "yaw rate relative to the Earth, body"),
-)
-Y_V, Y_ALPHA, Y_BETA, Y_QBAR, Y_MACH, Y_H, Y_PHI, Y_THETA, Y_PSI, Y_GAMMA = range(10)
-Y_P, Y_Q, Y_R, Y_ADOT, Y_BDOT, Y_AX, Y_AY, Y_AZ, Y_NZ = range(10, 19)
-Y_FX, Y_FY, Y_FZ, Y_L, Y_M, Y_N, Y_THRUST, Y_C = 19, 20, 21, 22, 23, 24, 25, 26
-Y_RHO, Y_ASOUND, Y_PHAT, Y_QHAT, Y_RHAT, Y_VG, Y_CHI = 32, 33, 34, 35, 36, 37, 38
-Y_LAT, Y_LON, Y_VN, Y_VE, Y_VD, Y_GLOC, Y_TEMP, Y_PRES = 39, 40, 41, 42, 43, 44, 45, 46
-Y_PE, Y_QE, Y_RE = 47, 48, 49
+# outputs (sg.OUTPUT_BASE)
+OUTPUT_BASE = sg.OUTPUT_BASE
+Y_V = sg.Y["V"]
+Y_ALPHA = sg.Y["alpha"]
+Y_BETA = sg.Y["beta"]
+Y_QBAR = sg.Y["qbar"]
+Y_MACH = sg.Y["mach"]
+Y_H = sg.Y["h"]
+Y_PHI = sg.Y["phi"]
+Y_THETA = sg.Y["theta"]
+Y_PSI = sg.Y["psi"]
+Y_GAMMA = sg.Y["gamma"]
+Y_P = sg.Y["p"]
+Y_Q = sg.Y["q"]
+Y_R = sg.Y["r"]
+Y_ADOT = sg.Y["alphadot"]
+Y_BDOT = sg.Y["betadot"]
+Y_AX = sg.Y["ax"]
+Y_AY = sg.Y["ay"]
+Y_AZ = sg.Y["az"]
+Y_NZ = sg.Y["nz"]
+Y_FX = sg.Y["Fx"]
+Y_FY = sg.Y["Fy"]
+Y_FZ = sg.Y["Fz"]
+Y_L = sg.Y["L"]
+Y_M = sg.Y["M"]
+Y_N = sg.Y["N"]
+Y_THRUST = sg.Y["thrust"]
+Y_C = sg.Y["C0"]  # 6: C0..C5
+Y_RHO = sg.Y["rho"]
+Y_ASOUND = sg.Y["a_sound"]
+Y_PHAT = sg.Y["p_hat"]
+Y_QHAT = sg.Y["q_hat"]
+Y_RHAT = sg.Y["r_hat"]
+Y_VG = sg.Y["V_ground"]
+Y_CHI = sg.Y["chi"]
+Y_LAT = sg.Y["lat"]
+Y_LON = sg.Y["lon"]
+Y_VN = sg.Y["v_north"]
+Y_VE = sg.Y["v_east"]
+Y_VD = sg.Y["v_down"]
+Y_GLOC = sg.Y["g_local"]
+Y_TEMP = sg.Y["temperature"]
+Y_PRES = sg.Y["pressure"]
+Y_PE = sg.Y["p_e"]
+Y_QE = sg.Y["q_e"]
+Y_RE = sg.Y["r_e"]
+NY_BASE = len(OUTPUT_BASE)  # then one deflection per control, then one reading per sensor
+
 #: the kernel's own scratch (coefficients: steady, per alphadot_hat, per betadot_hat) ...
 N_COEF_SCRATCH = 18
 #: ... then the registers of a DAVE-ML program (flightsim.core.params refuses a larger program)
@@ -172,7 +165,6 @@ N_SCRATCH = N_COEF_SCRATCH + N_TAPE_REGISTERS
 # destinations of a DAVE-ML program's outputs (the binding word of each output record)
 D_COEF = 0  # 6: the aerodynamic coefficients, in the kernel's order (CD or CX, CY, ...)
 D_THRUST = 6  # 6: thrust force Fx, Fy, Fz (lbf) and moment L, M, N (ft lbf) about the aero reference
-NY_BASE = len(OUTPUT_BASE)  # then one deflection per control, then one reading per sensor
 
 # variable codes used by linear terms and tables (besides output indices >= 0)
 V_CONST = -1
@@ -180,14 +172,57 @@ V_ADOT = -2
 V_BDOT = -3
 V_NONE = -9
 
-# actuator table columns (one row per control)
-A_TYPE, A_TAU, A_WN, A_ZETA, A_RATE, A_MIN, A_MAX, A_STATE = range(8)
-# engine table columns
-E_CTRL, E_TAU, E_IDLE, E_PER, E_DEXP, E_MACH, E_DIR, E_POS, E_STATE = 0, 1, 2, 3, 4, 5, 6, 9, 12
-# sensor table columns
-S_SIGNAL, S_TAU, S_STATE = 0, 1, 2
-# table index columns
-T_COEF, T_NDIM, T_IN0, T_IN1, T_MULT, T_N0, T_N1, T_OFF0, T_OFF1, T_OFFV = range(10)
+# columns of the packed tables (sg.ACTUATOR_COLUMNS, ENGINE_COLUMNS, SENSOR_COLUMNS, TABLE_COLUMNS)
+A_TYPE = sg.A["type"]
+A_TAU = sg.A["tau"]
+A_WN = sg.A["wn"]
+A_ZETA = sg.A["zeta"]
+A_RATE = sg.A["rate"]
+A_MIN = sg.A["min"]
+A_MAX = sg.A["max"]
+A_STATE = sg.A["state"]
+E_CTRL = sg.E["ctrl"]
+E_TAU = sg.E["tau"]
+E_IDLE = sg.E["idle"]
+E_PER = sg.E["per"]
+E_DEXP = sg.E["dexp"]
+E_MACH = sg.E["mach"]
+E_DIR = sg.E["dir"]  # 3
+E_POS = sg.E["pos"]  # 3
+E_STATE = sg.E["state"]
+S_SIGNAL = sg.S["signal"]
+S_TAU = sg.S["tau"]
+S_STATE = sg.S["state"]
+T_COEF = sg.T["coef"]
+T_NDIM = sg.T["ndim"]
+T_IN0 = sg.T["in0"]
+T_IN1 = sg.T["in1"]
+T_MULT = sg.T["mult"]
+T_N0 = sg.T["n0"]
+T_N1 = sg.T["n1"]
+T_OFF0 = sg.T["off0"]
+T_OFF1 = sg.T["off1"]
+T_OFFV = sg.T["offv"]
+
+
+class Model(NamedTuple):
+    """The packed aircraft and environment the kernel reads (:func:`flightsim.core.params.build`).
+
+    ``pf`` the scalar parameters (``P_*``); ``terms`` linear aerodynamic terms (coefficient row,
+    variable, value); ``tabi``/``tabf`` the tables (``T_*`` columns, int64) and their breakpoints
+    and values; ``act``, ``eng``, ``sen`` one row per control, engine and sensor (``A_*``, ``E_*``,
+    ``S_*``); ``prg`` the int64 DAVE-ML program, empty for aircraft without one (its numbers follow
+    the tables' in ``tabf``).
+    """
+
+    pf: np.ndarray
+    terms: np.ndarray
+    tabi: np.ndarray
+    tabf: np.ndarray
+    act: np.ndarray
+    eng: np.ndarray
+    sen: np.ndarray
+    prg: np.ndarray
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -280,9 +315,9 @@ def _coef_to_body(c0, c1, c2, c3, c4, c5, axes, ca, sa, cb, sb, qs, b, cbar, rx,
 
 
 # _nrt=False: the kernel allocates nothing, and without the runtime numba emits no atomic
-# reference counting of the thirteen array arguments (measured: 250 -> 160 ns per call).
+# reference counting of its array arguments.
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw):
+def evaluate(t, x, u, model, xdot, y, cw):
     """Evaluate state derivatives ``xdot`` and outputs ``y`` at (t, x, u).
 
     Parameters
@@ -293,15 +328,15 @@ def evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xdot, y, cw):
         State (float64 or complex128), layout of :mod:`flightsim.core.params`.
     u : ndarray
         Commands, one per control, internal units.
-    pf, terms, tabi, tabf, act, eng, sen, prg : ndarray
-        The packed aircraft and environment (:class:`flightsim.core.params.Params`); ``prg`` is
-        the int64 DAVE-ML program, empty for aircraft without one.
+    model : Model
+        The packed aircraft and environment (``Params.arrays``).
     xdot, y : ndarray
         Outputs, written in place (same dtype as x).
     cw : ndarray
         Scratch of :data:`N_SCRATCH` entries (or :data:`N_COEF_SCRATCH` plus the program's
         registers), same dtype as x.
     """
+    pf, terms, tabi, tabf, act, eng, sen, prg = model
     nc = act.shape[0]
     planet = pf[P_PLANET]
     # --- attitude: C (NED to body on the flat Earth, ECEF to body on a planet) from the quaternion

@@ -13,32 +13,48 @@ import numpy as np
 from flightsim.core import dynamics as dyn
 from flightsim.jit import numba
 
-#: reasons a run can stop early (index = status code)
-STATUS = (
-    "completed",
-    "non-finite state",
-    "angle of attack below the envelope",
-    "angle of attack above the envelope",
-    "sideslip beyond the envelope",
-    "airspeed below the envelope",
-    "airspeed above the envelope",
-    "altitude below the envelope",
-    "altitude above the envelope",
-)
+# why a run stopped: the kernels return these codes, STATUS names them
+ST_COMPLETED = 0
+ST_NONFINITE = 1
+ST_ALPHA_LOW = 2
+ST_ALPHA_HIGH = 3
+ST_BETA = 4
+ST_V_LOW = 5
+ST_V_HIGH = 6
+ST_H_LOW = 7
+ST_H_HIGH = 8
+ST_CONTROLLER = 9  # the closed loops only
+_REASONS = {
+    ST_COMPLETED: "completed",
+    ST_NONFINITE: "non-finite state",
+    ST_ALPHA_LOW: "angle of attack below the envelope",
+    ST_ALPHA_HIGH: "angle of attack above the envelope",
+    ST_BETA: "sideslip beyond the envelope",
+    ST_V_LOW: "airspeed below the envelope",
+    ST_V_HIGH: "airspeed above the envelope",
+    ST_H_LOW: "altitude below the envelope",
+    ST_H_HIGH: "altitude above the envelope",
+    ST_CONTROLLER: "non-finite controller output",
+}
+#: the reason of each status code (index = code)
+STATUS = tuple(_REASONS[k] for k in range(len(_REASONS)))
 # envelope vector: alpha_min, alpha_max, beta_max, V_min, V_max, h_min, h_max
 ENVELOPE_KEYS = ("alpha_min", "alpha_max", "beta_max", "V_min", "V_max", "altitude_min",
                  "altitude_max")
+ENV_ALPHA_MIN, ENV_ALPHA_MAX, ENV_BETA_MAX, ENV_V_MIN, ENV_V_MAX, ENV_H_MIN, ENV_H_MAX = range(7)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _normalize_quaternion(x):
-    n = np.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-    for k in range(6, 10):
+    q = dyn.X_QUAT
+    n = np.sqrt(x[q] * x[q] + x[q + 1] * x[q + 1] + x[q + 2] * x[q + 2] + x[q + 3] * x[q + 3])
+    for k in range(q, q + 4):
         x[k] /= n
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _check(x, y, env):
+def check(x, y, env):
+    """The status of a logged row: :data:`ST_NONFINITE`, an envelope exit, or :data:`ST_COMPLETED`."""
     # v * 0 is 0 for every finite v and NaN for NaN or inf: one branch-free, vectorised sum
     s = 0.0
     for k in range(x.shape[0]):
@@ -46,23 +62,23 @@ def _check(x, y, env):
     for k in range(y.shape[0]):
         s += y[k] * 0.0
     if s != 0.0:
-        return 1
+        return ST_NONFINITE
     a = y[dyn.Y_ALPHA]
-    if a < env[0]:
-        return 2
-    if a > env[1]:
-        return 3
-    if abs(y[dyn.Y_BETA]) > env[2]:
-        return 4
-    if y[dyn.Y_V] < env[3]:
-        return 5
-    if y[dyn.Y_V] > env[4]:
-        return 6
-    if y[dyn.Y_H] < env[5]:
-        return 7
-    if y[dyn.Y_H] > env[6]:
-        return 8
-    return 0
+    if a < env[ENV_ALPHA_MIN]:
+        return ST_ALPHA_LOW
+    if a > env[ENV_ALPHA_MAX]:
+        return ST_ALPHA_HIGH
+    if abs(y[dyn.Y_BETA]) > env[ENV_BETA_MAX]:
+        return ST_BETA
+    if y[dyn.Y_V] < env[ENV_V_MIN]:
+        return ST_V_LOW
+    if y[dyn.Y_V] > env[ENV_V_MAX]:
+        return ST_V_HIGH
+    if y[dyn.Y_H] < env[ENV_H_MIN]:
+        return ST_H_LOW
+    if y[dyn.Y_H] > env[ENV_H_MAX]:
+        return ST_H_HIGH
+    return ST_COMPLETED
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -72,7 +88,7 @@ def make_work(nx, ny):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def rk4_step(t, x, u, dt, pf, terms, tabi, tabf, act, eng, sen, prg, y, work):
+def rk4_step(t, x, u, dt, model, y, work):
     """One RK4 step in place on ``x``; ``y`` receives the outputs at the step's start.
 
     ``work`` is scratch from :func:`make_work`.
@@ -85,23 +101,23 @@ def rk4_step(t, x, u, dt, pf, terms, tabi, tabf, act, eng, sen, prg, y, work):
     xt = work[4, :nx]
     ys = work[5, : y.shape[0]]
     cw = work[6]
-    dyn.evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, k1, y, cw)
+    dyn.evaluate(t, x, u, model, k1, y, cw)
     for i in range(nx):
         xt[i] = x[i] + 0.5 * dt * k1[i]
-    dyn.evaluate(t + 0.5 * dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, prg, k2, ys, cw)
+    dyn.evaluate(t + 0.5 * dt, xt, u, model, k2, ys, cw)
     for i in range(nx):
         xt[i] = x[i] + 0.5 * dt * k2[i]
-    dyn.evaluate(t + 0.5 * dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, prg, k3, ys, cw)
+    dyn.evaluate(t + 0.5 * dt, xt, u, model, k3, ys, cw)
     for i in range(nx):
         xt[i] = x[i] + dt * k3[i]
-    dyn.evaluate(t + dt, xt, u, pf, terms, tabi, tabf, act, eng, sen, prg, k4, ys, cw)
+    dyn.evaluate(t + dt, xt, u, model, k4, ys, cw)
     for i in range(nx):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     _normalize_quaternion(x)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _rk4_loop(t0, U, dt, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, work):
+def _rk4_loop(t0, U, dt, model, env, X, Y, work):
     """The stepping loop proper: row k of X holds the state, row k+1 is stepped in place."""
     n = U.shape[0]
     nx = X.shape[1]
@@ -109,24 +125,23 @@ def _rk4_loop(t0, U, dt, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, w
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t0 + k * dt, xk, U[k], dt, pf, terms, tabi, tabf, act, eng, sen, prg, Y[k], work)
-        st = _check(X[k], Y[k], env)
-        if st != 0:
+        rk4_step(t0 + k * dt, xk, U[k], dt, model, Y[k], work)
+        st = check(X[k], Y[k], env)
+        if st != ST_COMPLETED:
             return k + 1, st
-    dyn.evaluate(t0 + n * dt, X[n], U[n - 1], pf, terms, tabi, tabf, act, eng, sen, prg, work[0], Y[n],
-                 work[6])
-    return n + 1, _check(X[n], Y[n], env)
+    dyn.evaluate(t0 + n * dt, X[n], U[n - 1], model, work[0], Y[n], work[6])
+    return n + 1, check(X[n], Y[n], env)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def rk4_run(t0, x0, U, dt, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y):
+def rk4_run(t0, x0, U, dt, model, env, X, Y):
     """Integrate ``U.shape[0]`` steps from x0; log rows 0..n of X (states) and Y (outputs).
 
     Returns ``(rows_logged, status)``; status indexes :data:`STATUS`.
     """
     X[0] = x0
     work = make_work(X.shape[1], Y.shape[1])
-    return _rk4_loop(t0, U, dt, pf, terms, tabi, tabf, act, eng, sen, prg, env, X, Y, work)
+    return _rk4_loop(t0, U, dt, model, env, X, Y, work)
 
 
 def envelope_vector(envelope: dict[str, float]) -> np.ndarray:

@@ -16,6 +16,7 @@ from flightsim.core import dynamics as dyn
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3
 from flightsim.core.earth import PLANETS, Planet, PlanetError
 from flightsim.core.model import DAVEML_THRUST, Aircraft
+from flightsim.core.signals import PLANET_RIGID_STATES, RIGID_STATES, Signal
 from flightsim.core.units import G0_FT_S2
 from flightsim.daveml.tape import H_NREG
 
@@ -75,55 +76,6 @@ class Environment:
         return self.planet.name if isinstance(self.planet, Planet) else self.planet
 
 
-@dataclass(frozen=True)
-class Signal:
-    """A named signal: a state, input or output.
-
-    Attributes
-    ----------
-    name : str
-    unit : str
-    frame : str
-        ``b`` body, ``n`` local NED, ``s`` stability, ``w`` wind, ``-`` none.
-    description : str
-    """
-
-    name: str
-    unit: str
-    frame: str
-    description: str
-
-
-_RIGID_STATES = (
-    Signal("north", "ft", "n", "position north of the origin"),
-    Signal("east", "ft", "n", "position east of the origin"),
-    Signal("down", "ft", "n", "position below sea level (altitude = -down)"),
-    Signal("u", "ft/s", "b", "Earth-relative velocity, body x"),
-    Signal("v", "ft/s", "b", "Earth-relative velocity, body y"),
-    Signal("w", "ft/s", "b", "Earth-relative velocity, body z"),
-    Signal("q0", "1", "n->b", "attitude quaternion, scalar part"),
-    Signal("q1", "1", "n->b", "attitude quaternion, x"),
-    Signal("q2", "1", "n->b", "attitude quaternion, y"),
-    Signal("q3", "1", "n->b", "attitude quaternion, z"),
-    Signal("p", "rad/s", "b", "roll rate"),
-    Signal("q", "rad/s", "b", "pitch rate"),
-    Signal("r", "rad/s", "b", "yaw rate"),
-)
-_PLANET_RIGID_STATES = (
-    Signal("x_ecef", "ft", "e", "position, Earth-centred Earth-fixed x (latitude 0, longitude 0)"),
-    Signal("y_ecef", "ft", "e", "position, Earth-centred Earth-fixed y (latitude 0, longitude 90 E)"),
-    Signal("z_ecef", "ft", "e", "position, Earth-centred Earth-fixed z (North Pole)"),
-    Signal("u", "ft/s", "b", "Earth-relative velocity, body x"),
-    Signal("v", "ft/s", "b", "Earth-relative velocity, body y"),
-    Signal("w", "ft/s", "b", "Earth-relative velocity, body z"),
-    Signal("q0", "1", "e->b", "attitude quaternion ECEF to body, scalar part"),
-    Signal("q1", "1", "e->b", "attitude quaternion ECEF to body, x"),
-    Signal("q2", "1", "e->b", "attitude quaternion ECEF to body, y"),
-    Signal("q3", "1", "e->b", "attitude quaternion ECEF to body, z"),
-    Signal("p", "rad/s", "b", "roll rate relative to inertial space"),
-    Signal("q", "rad/s", "b", "pitch rate relative to inertial space"),
-    Signal("r", "rad/s", "b", "yaw rate relative to inertial space"),
-)
 _PLANET_OUTPUT_NOTE = {"p": "relative to inertial space", "q": "relative to inertial space",
                        "r": "relative to inertial space", "h": "geodetic, above the ellipsoid",
                        "phi": "relative to local NED", "theta": "relative to local NED",
@@ -135,7 +87,8 @@ _SIGNAL_OUTPUT = {"V": dyn.Y_V, "alpha": dyn.Y_ALPHA, "beta": dyn.Y_BETA, "p": d
                   "r": dyn.Y_R, "phi": dyn.Y_PHI, "theta": dyn.Y_THETA, "psi": dyn.Y_PSI,
                   "gamma": dyn.Y_GAMMA, "h": dyn.Y_H, "nz": dyn.Y_NZ, "ay": dyn.Y_AY,
                   "qbar": dyn.Y_QBAR, "mach": dyn.Y_MACH}
-_COEF_ROW = {"CD": 0, "CX": 0, "CY": 1, "CL": 2, "CZ": 2, "Cl": 3, "Cm": 4, "Cn": 5}
+#: row of each aerodynamic coefficient in the kernel's six (CD or CX, CY, CL or CZ, Cl, Cm, Cn)
+COEF_ROW = {"CD": 0, "CX": 0, "CY": 1, "CL": 2, "CZ": 2, "Cl": 3, "Cm": 4, "Cn": 5}
 #: kernel outputs a DAVE-ML input may read (they are computed before the program runs)
 _PROGRAM_SIGNAL = {"V": dyn.Y_V, "alpha": dyn.Y_ALPHA, "beta": dyn.Y_BETA, "p": dyn.Y_P, "q": dyn.Y_Q,
                    "r": dyn.Y_R, "p_e": dyn.Y_PE, "q_e": dyn.Y_QE, "r_e": dyn.Y_RE, "h": dyn.Y_H,
@@ -151,27 +104,29 @@ class Params:
     ----------
     aircraft : Aircraft
     env : Environment
-    arrays : tuple of numpy.ndarray
-        ``(pf, terms, tabi, tabf, act, eng, sen, prg)``, the kernel's arguments (``prg``: the
+    arrays : flightsim.core.dynamics.Model
+        ``(pf, terms, tabi, tabf, act, eng, sen, prg)``, the kernel's model argument (``prg``: the
         DAVE-ML program, int64, empty without one; its numbers follow the tables' in ``tabf``).
     states, inputs, outputs : tuple of Signal
         The signal tables; vector indices follow their order.
+    state_indices, input_indices, output_indices : Mapping of str to int
+        Name -> vector index, for ``name in ...`` tests and look-ups (not to be changed).
     """
 
     aircraft: Aircraft
     env: Environment
-    arrays: tuple
+    arrays: dyn.Model
     states: tuple[Signal, ...]
     inputs: tuple[Signal, ...]
     outputs: tuple[Signal, ...]
-    _sidx: dict = field(default_factory=dict, repr=False)
-    _uidx: dict = field(default_factory=dict, repr=False)
-    _yidx: dict = field(default_factory=dict, repr=False)
+    state_indices: dict = field(init=False, repr=False)
+    input_indices: dict = field(init=False, repr=False)
+    output_indices: dict = field(init=False, repr=False)
 
     def __post_init__(self):
-        self._sidx = {s.name: i for i, s in enumerate(self.states)}
-        self._uidx = {s.name: i for i, s in enumerate(self.inputs)}
-        self._yidx = {s.name: i for i, s in enumerate(self.outputs)}
+        self.state_indices = {s.name: i for i, s in enumerate(self.states)}
+        self.input_indices = {s.name: i for i, s in enumerate(self.inputs)}
+        self.output_indices = {s.name: i for i, s in enumerate(self.outputs)}
 
     @property
     def nx(self) -> int:
@@ -191,7 +146,7 @@ class Params:
     @property
     def scratch_size(self) -> int:
         """Entries of kernel scratch ``cw`` this model needs (at most :data:`dynamics.N_SCRATCH`)."""
-        prg = self.arrays[7]
+        prg = self.arrays.prg
         return dyn.N_COEF_SCRATCH + (int(prg[H_NREG]) if prg.size else 0)
 
     @property
@@ -209,7 +164,8 @@ class Params:
         """Output names in vector order."""
         return [s.name for s in self.outputs]
 
-    def _lookup(self, table: dict, name: str, what: str) -> int:
+    @staticmethod
+    def _lookup(table, name: str, what: str) -> int:
         try:
             return table[name]
         except KeyError:
@@ -217,15 +173,15 @@ class Params:
 
     def state_index(self, name: str) -> int:
         """Index of a state by name (KeyError naming the known ones)."""
-        return self._lookup(self._sidx, name, "state")
+        return self._lookup(self.state_indices, name, "state")
 
     def input_index(self, name: str) -> int:
         """Index of an input by name."""
-        return self._lookup(self._uidx, name, "input")
+        return self._lookup(self.input_indices, name, "input")
 
     def output_index(self, name: str) -> int:
         """Index of an output by name."""
-        return self._lookup(self._yidx, name, "output")
+        return self._lookup(self.output_indices, name, "output")
 
     def input_vector(self, controls: dict[str, float] | None = None) -> np.ndarray:
         """An input vector from a dict of control values (internal units); others 0."""
@@ -240,7 +196,7 @@ def _pack_tables(ac: Aircraft, var_index) -> tuple[np.ndarray, np.ndarray]:
     flat: list[float] = []
     for t in ac.tables:
         row = np.full(10, 0, dtype=np.int64)
-        row[dyn.T_COEF] = _COEF_ROW[t.coefficient]
+        row[dyn.T_COEF] = COEF_ROW[t.coefficient]
         row[dyn.T_NDIM] = len(t.inputs)
         row[dyn.T_IN0] = var_index(t.inputs[0])
         row[dyn.T_IN1] = var_index(t.inputs[1]) if len(t.inputs) == 2 else 0
@@ -278,7 +234,7 @@ def _pack_program(ac: Aircraft, tabf: np.ndarray, ctrl_names: list[str]) -> tupl
             sources.append(_PROGRAM_SIGNAL[i.signal] if i.signal in _PROGRAM_SIGNAL
                            else dyn.NY_BASE + ctrl_names.index(i.signal))
         for dest, _ in f.outputs:
-            dests.append(dyn.D_COEF + _COEF_ROW[dest] if f.role == "aero"
+            dests.append(dyn.D_COEF + COEF_ROW[dest] if f.role == "aero"
                          else dyn.D_THRUST + DAVEML_THRUST.index(dest))
     prg = tape.bound(sources, dests, tabf.size)
     return prg, np.concatenate([tabf, tape.data])
@@ -312,7 +268,7 @@ def build(aircraft: Aircraft, env: Environment | None = None, *,
     planet = env.planet_model
 
     # --- states: rigid body, then actuators, engines, sensors
-    states = list(_RIGID_STATES if planet is None else _PLANET_RIGID_STATES)
+    states = list(RIGID_STATES if planet is None else PLANET_RIGID_STATES)
     act = np.zeros((nc, 8))
     for i, name in enumerate(ctrl_names):
         c = ac.controls[name]
@@ -391,7 +347,7 @@ def build(aircraft: Aircraft, env: Environment | None = None, *,
     pf = np.zeros(dyn.P_SIZE)
     terms = []
     for coef, block in ac.terms.items():
-        row = _COEF_ROW[coef]
+        row = COEF_ROW[coef]
         for var, val in block.items():
             if var == "alphadot_hat":
                 pf[dyn.P_CA + row] += val
@@ -430,7 +386,7 @@ def build(aircraft: Aircraft, env: Environment | None = None, *,
         pf[dyn.P_E2] = planet.e2
     pf[dyn.P_G0] = G0_FT_S2
     pf[dyn.P_RHO_SL] = RHO_SL_SLUG_FT3
-    arrays = (pf, terms_arr, tabi, tabf, act, eng, sen, prg)
+    arrays = dyn.Model(pf, terms_arr, tabi, tabf, act, eng, sen, prg)
     return Params(aircraft=ac, env=env, arrays=arrays, states=tuple(states), inputs=inputs,
                   outputs=tuple(outputs))
 
@@ -457,32 +413,6 @@ def evaluate(t: float, x: np.ndarray, u: np.ndarray, params: Params) -> tuple[np
     xdot = np.zeros(params.nx, dtype=dtype)
     y = np.zeros(params.ny, dtype=dtype)
     cw = np.zeros(params.scratch_size, dtype=dtype)
-    dyn.evaluate(float(t), x, u, *params.arrays, xdot, y, cw)
+    dyn.evaluate(float(t), x, u, params.arrays, xdot, y, cw)
     return xdot, y
 
-
-def derivatives(t: float, x: np.ndarray, u: np.ndarray, params: Params) -> np.ndarray:
-    """The one dynamics function: dx/dt at (t, x, u). Pure: nothing is kept between calls.
-
-    Parameters
-    ----------
-    t : float
-        Time, s.
-    x : numpy.ndarray
-        State, layout ``params.states``.
-    u : numpy.ndarray
-        Inputs, layout ``params.inputs`` (rad for surfaces, 0..1 for throttles).
-    params : Params
-        The packed aircraft and environment (:func:`build`).
-
-    Returns
-    -------
-    numpy.ndarray
-        dx/dt.
-    """
-    return evaluate(t, x, u, params)[0]
-
-
-def outputs(t: float, x: np.ndarray, u: np.ndarray, params: Params) -> np.ndarray:
-    """The outputs (air data, angles, forces, deflections, sensor readings) at (t, x, u)."""
-    return evaluate(t, x, u, params)[1]

@@ -86,12 +86,12 @@ class FlightLog:
 
     def __getitem__(self, name: str) -> np.ndarray:
         p = self.params
-        if name in p._yidx:
-            return self.Y[:, p._yidx[name]]
-        if name in p._sidx:
-            return self.X[:, p._sidx[name]]
-        if name.endswith("_cmd") and name[:-4] in p._uidx:
-            return self.U[:, p._uidx[name[:-4]]]
+        if name in p.output_indices:
+            return self.Y[:, p.output_indices[name]]
+        if name in p.state_indices:
+            return self.X[:, p.state_indices[name]]
+        if name.endswith("_cmd") and name[:-4] in p.input_indices:
+            return self.U[:, p.input_indices[name[:-4]]]
         raise KeyError(f"unknown column {name!r}; known: {', '.join(self.columns())}")
 
     def __len__(self) -> int:
@@ -199,7 +199,7 @@ def simulate(
     Y = np.empty((n + 1, params.ny))
     env_vec = integrate.envelope_vector(params.aircraft.envelope)
     try:  # one compiled call: Ctrl-C lands when it returns, the time reached unknown
-        rows, status = integrate.rk4_run(t0, x0, U, dt, *params.arrays, env_vec, X, Y)
+        rows, status = integrate.rk4_run(t0, x0, U, dt, params.arrays, env_vec, X, Y)
     except FlightInterrupted:
         raise
     except KeyboardInterrupt:

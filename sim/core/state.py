@@ -255,7 +255,7 @@ def controls_vector(params: Params, controls, dtype=np.float64) -> np.ndarray:
 
 def set_auxiliary_states(params: Params, x: np.ndarray, u: np.ndarray) -> None:
     """Put actuator, engine and sensor states in equilibrium with inputs u and the rigid state."""
-    pf, terms, tabi, tabf, act, eng, sen, prg = params.arrays
+    act, eng, sen = params.arrays.act, params.arrays.eng, params.arrays.sen
     for i in range(params.nu):
         if act[i, dyn.A_TYPE] > 0:
             si = int(act[i, dyn.A_STATE])

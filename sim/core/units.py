@@ -6,6 +6,7 @@ value in that unit to the internal unit of its kind.
 
 from __future__ import annotations
 
+# compiled into the kernels
 import math
 
 FT_PER_M = 1.0 / 0.3048

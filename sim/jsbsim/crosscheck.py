@@ -335,9 +335,9 @@ def _trim_jacobian(params: Params, tp, gamma: float) -> np.ndarray:
         dz[j] = 1j * h
         alpha = fl["alpha"] + dz[0]
         u = tp.u.astype(complex)
-        if "throttle" in params._uidx:
+        if "throttle" in params.input_indices:
             u[params.input_index("throttle")] += dz[1]
-        if "elevator" in params._uidx:
+        if "elevator" in params.input_indices:
             u[params.input_index("elevator")] += dz[2]
         x = make_state(params, V=fl["V"], altitude=fl["altitude"], alpha=alpha, beta=fl["beta"],
                        phi=fl["phi"], theta=alpha + gamma, psi=fl["psi"], controls=u)

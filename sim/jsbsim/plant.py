@@ -82,11 +82,11 @@ from flightsim.closedloop.flight import (
     STATUS,
     Flight,
     FlightError,
-    _stop_reason,
     check_autopilot_call,
     predict_linear,
     setup_flight,
     steps_per_frame,
+    stop_reason,
     trim_vectors,
 )
 from flightsim.closedloop.profiles import Profile
@@ -411,9 +411,9 @@ class JSBSimPlant:
         Y = np.zeros((n, p.ny))
         ned = self.positions(raw)
         phi, theta, psi = col("phi"), col("theta"), col("psi")
-        psi = -((math.pi - psi) % (2.0 * math.pi) - math.pi)
+        psi = -wrap_angle(-psi)  # into (-pi, pi]
         quat = np.asarray(quaternion_from_euler(phi, theta, psi)).reshape(4, n).T
-        si = p._sidx
+        si = p.state_indices
         X[:, si["north"]], X[:, si["east"]], X[:, si["down"]] = ned.T
         for k in ("u", "v", "w", "p", "q", "r"):
             X[:, si[k]] = col(k)
@@ -424,7 +424,7 @@ class JSBSimPlant:
                 X[:, si[f"act_{name}"]] = (ch.position_gain * col(f"state:{name}") if ch.state else pos)
             if f"act_{name}_rate" in si:
                 X[:, si[f"act_{name}_rate"]] = ch.position_gain * col(f"rate:{name}") if ch.rate else 0.0
-            Y[:, p._yidx[name]] = pos
+            Y[:, p.output_indices[name]] = pos
         for en in ac.engines:
             k = f"eng_{en.name}"
             if k in si:
@@ -432,11 +432,11 @@ class JSBSimPlant:
                     X[:, si[k]] = col(f"eng:{en.name}")
                 else:
                     X[:, si[k]] = self.effector(raw, en.throttle)
-        yi = p._yidx
+        yi = p.output_indices
         for k in _DIRECT_OUTPUTS:
             Y[:, yi[k]] = col(k)
         for k in ("psi", "chi"):  # JSBSim's 0..2 pi as flightsim's (-pi, pi]
-            Y[:, yi[k]] = -((math.pi - Y[:, yi[k]]) % (2.0 * math.pi) - math.pi)
+            Y[:, yi[k]] = -wrap_angle(-Y[:, yi[k]])
         Y[:, yi["h"]] = -ned[:, 2]
         mass = col("mass")
         for k, f in (("ax", "Fx"), ("ay", "Fy"), ("az", "Fz")):
@@ -805,7 +805,7 @@ def _x15_gearing(fdm, params: Params, delta: float = 1e-3) -> dict[str, tuple[fl
             u2 = u.copy()
             u2[i] += s
             x2 = tp.x.copy()
-            st = params.state_index(f"act_{name}") if f"act_{name}" in params._sidx else None
+            st = params.state_index(f"act_{name}") if f"act_{name}" in params.state_indices else None
             if st is not None:
                 x2[st] += s
             ys.append(evaluate(0.0, x2, u2, params)[1][params.output_index(out_name)])
@@ -1153,7 +1153,7 @@ def fly_jsbsim(
     rows = raw.shape[0]
     X, Y = plant.convert(raw, S)
     t = t0 + dt * np.arange(rows)
-    reason = _stop_reason(params, status, float(t[-1]), Y[rows - 1], plant.params_env, E[rows - 1],
+    reason = stop_reason(params, status, float(t[-1]), Y[rows - 1], plant.params_env, E[rows - 1],
                           autopilot.effectors)
     meta = {"aircraft": params.aircraft.name, "dt": dt, "integrator": "jsbsim", "duration": duration,
             "planet": "jsbsim-flat" if plant.flat_radius_ft else "jsbsim-wgs84", "plant": "jsbsim"}

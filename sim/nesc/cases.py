@@ -500,8 +500,8 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
     if every < 1 or abs(every * dt - log_dt) > 1e-9 * log_dt or n % every:
         raise NescError(f"log_dt {log_dt} must be a whole number of steps dt {dt} dividing the "
                         f"duration {duration}")
-    pf0, terms, tabi, tabf, act, eng, sen, prg = params.arrays
-    pf = pf0.copy()
+    pf = params.arrays.pf.copy()
+    packed = params.arrays._replace(pf=pf)
     nx, ny, nu = params.nx, params.ny, params.nu
     cw = np.zeros(dyn.N_SCRATCH)
     y = np.zeros(ny)
@@ -512,11 +512,11 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
 
     def f(t: float, x: np.ndarray, z: np.ndarray):
         pf[fe] = 0.0
-        dyn.evaluate(t, x, u0, pf, terms, tabi, tabf, act, eng, sen, prg, xd, y, cw)
+        dyn.evaluate(t, x, u0, packed, xd, y, cw)
         u, fm, zd, rec = model(t, y, z)
         pf[fe] = fm
         u = np.asarray(u, dtype=float)
-        dyn.evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xd, y, cw)
+        dyn.evaluate(t, x, u, packed, xd, y, cw)
         return xd.copy(), np.asarray(zd, dtype=float), y.copy(), u, rec
 
     nlog = n // every + 1
@@ -536,7 +536,7 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
         if k % every == 0:
             X[rows], Y[rows], U[rows], Z[rows], R[rows] = x, yk, uk, z, rec
             rows += 1
-            status = integrate._check(x, yk, env)
+            status = integrate.check(x, yk, env)
             if status:
                 break
         if k == n:
@@ -800,8 +800,8 @@ def trim_f16(model: F16Model, params: Params, ic: InitialCondition,
     saved = model.commands, model.trim
     fixed = dict(commands or {})
     model.commands = lambda t, y, aux: fixed
-    pf0, terms, tabi, tabf, act, eng, sen, prg = params.arrays
-    pf = pf0.copy()
+    pf = params.arrays.pf.copy()
+    packed = params.arrays._replace(pf=pf)
     xd = np.zeros(params.nx)
     y = np.zeros(params.ny)
     cw = np.zeros(dyn.N_SCRATCH)
@@ -814,10 +814,10 @@ def trim_f16(model: F16Model, params: Params, ic: InitialCondition,
         model.trim = (thr, stk)
         x = _f16_initial_state(params, ic, theta)
         pf[dyn.P_FEXT:dyn.P_FEXT + 6] = 0.0
-        dyn.evaluate(0.0, x, np.zeros(params.nu), pf, terms, tabi, tabf, act, eng, sen, prg, xd, y, cw)
+        dyn.evaluate(0.0, x, np.zeros(params.nu), packed, xd, y, cw)
         u, fm, _, rec = model(0.0, y, aux)
         pf[dyn.P_FEXT:dyn.P_FEXT + 6] = fm
-        dyn.evaluate(0.0, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xd, y, cw)
+        dyn.evaluate(0.0, x, u, packed, xd, y, cw)
         return x, rec
 
     def resid(v):

@@ -184,7 +184,7 @@ def map_flight_file(ff: FlightFile, params, mapping: dict[str, tuple[str, float]
             name = h.rsplit(" [", 1)[0]
             if name.endswith("_cmd") and name[:-4] in ac.controls:
                 controls[name[:-4]] = v
-            elif name in params._yidx or name in params._sidx:
+            elif name in params.output_indices or name in params.state_indices:
                 states[name] = v
     else:
         for h, (name, k) in JSBSIM_SIGNALS.items():
@@ -200,7 +200,7 @@ def map_flight_file(ff: FlightFile, params, mapping: dict[str, tuple[str, float]
             raise FlightFileError(f"--map {h}: no such column in {ff.path}")
         if name in ac.controls:
             controls[name] = ff.columns[h] * k
-        elif name in params._yidx or name in params._sidx:
+        elif name in params.output_indices or name in params.state_indices:
             states[name] = ff.columns[h] * k
         else:
             raise FlightFileError(f"--map {h}={name}: {name!r} is neither a control "
@@ -331,7 +331,7 @@ def record_inputs_flight(fl: InputsFlight, path: str | Path | None = None, *, sp
         md += f"| {name} | {math.degrees(d) if deg else d:.6g} | {unit} |\n"
     rec = Recorder(path, spawn=spawn, connect=connect,
                    name=f"{p.aircraft.name} inputs from {fl.file.path.name}")
-    si = p._sidx
+    si = p.state_indices
     ned = log.X[:, [si["north"], si["east"], si["down"]]]
     with rec:
         rec.begin(p, properties=props, summary=md, overlay=True, path_ned=ned - ned[0])
