@@ -53,6 +53,7 @@ MIN_LAG_S = 1e-4
 
 Error = Callable[[str], Exception]
 
+#: rad per deg (the one definition, on the base floor; flightsim.core.units takes it from here)
 DEG = math.pi / 180.0
 
 #: physical range of a quantity by kind of key, in internal units (ft, slug, s, rad, lbf):

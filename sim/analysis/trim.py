@@ -259,11 +259,9 @@ class TrimPoint:
 def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(XD, Y)`` of the one dynamics function for each row of ``X`` (states) and ``U`` (inputs).
 
-    Used for complex-step Jacobians (one row per perturbed variable). The compiled
-    kernel :func:`flightsim.core.dynamics.evaluate` is called directly on preallocated
-    rows (a microsecond or two a call). It is deliberately not wrapped in a
-    compiled loop of this module: numba's cache would keep such a loop compiled
-    against an older kernel when only ``dynamics.py`` changes.
+    Used for complex-step Jacobians (one row per perturbed variable): the compiled
+    kernel runs on preallocated rows, all in one call
+    (:func:`flightsim.core.dynamics.evaluate_rows`).
     """
     dtype = np.result_type(X, U, np.float64)
     X = np.ascontiguousarray(X, dtype=dtype)
@@ -272,10 +270,7 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
     XD = np.zeros((n, params.nx), dtype=dtype)
     Y = np.zeros((n, params.ny), dtype=dtype)
     CW = np.zeros((n, params.scratch_size), dtype=dtype)
-    arrays = params.arrays
-    kernel = dyn.evaluate
-    for k in range(n):
-        kernel(0.0, X[k], U[k], arrays, XD[k], Y[k], CW[k])
+    dyn.evaluate_rows(0.0, X, U, params.arrays, XD, Y, CW)
     return XD, Y
 
 

@@ -52,17 +52,17 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 from flightsim.campaign.turbulence import DEFAULT_LENGTH_FT, FORMS
+from flightsim.core.units import DEG
 
 FORMAT = "flightsim-dispersions-1"
 DISTRIBUTIONS = {"normal": ("std",), "uniform": ("low", "high"), "truncnormal": ("std", "low", "high"),
                  "constant": ("value",)}
 _OPTIONAL = {"normal": ("mean",), "truncnormal": ("mean",), "uniform": (), "constant": ()}
-_DEG = math.pi / 180.0
 #: unit -> (dimension, factor to internal units)
-UNITS = {"1": ("1", 1.0), "rad": ("angle", 1.0), "deg": ("angle", _DEG), "rad/s": ("rate", 1.0),
-         "deg/s": ("rate", _DEG), "s": ("time", 1.0), "ms": ("time", 1e-3), "frames": ("frames", 1.0),
+UNITS = {"1": ("1", 1.0), "rad": ("angle", 1.0), "deg": ("angle", DEG), "rad/s": ("rate", 1.0),
+         "deg/s": ("rate", DEG), "s": ("time", 1.0), "ms": ("time", 1e-3), "frames": ("frames", 1.0),
          "ft": ("length", 1.0), "ft/s": ("speed", 1.0), "slug": ("mass", 1.0),
-         "slug*ft^2": ("inertia", 1.0), "1/rad": ("1/angle", 1.0), "1/deg": ("1/angle", 1 / _DEG)}
+         "slug*ft^2": ("inertia", 1.0), "1/rad": ("1/angle", 1.0), "1/deg": ("1/angle", 1 / DEG)}
 _INITIAL = {"p": "rate", "q": "rate", "r": "rate", "phi": "angle", "theta": "angle", "psi": "angle",
             "alpha": "angle", "beta": "angle", "V": "speed", "altitude": "length"}
 _MEAS_DIM = {"rad": "angle", "rad/s": "rate", "ft/s": "speed", "ft": "length", "1": "1",

@@ -424,17 +424,6 @@ def control_usage(flight, effectors: Sequence[str] | None = None) -> dict[str, C
 
 
 # ------------------------------------------------------------------------------ from flights
-def flight_step_metrics(flight, channel: str, amplitude: float, t_step: float = 0.0,
-                        baseline=None, **kwargs) -> StepMetrics:
-    """:func:`step_metrics` of an autopilot-named channel of a :class:`~flightsim.closedloop.flight.Flight`.
-
-    ``baseline``: a flight with the same autopilot and no command, whose
-    response is subtracted (for a trim that is not an equilibrium of the
-    whole state, e.g. a descent through changing air density).
-    """
-    return step_metrics(flight.t, response(flight, channel, baseline), amplitude, t_step, **kwargs)
-
-
 def response(flight, channel: str, baseline=None) -> np.ndarray:
     """The nonlinear perturbation of a channel, minus a baseline flight's when given.
 

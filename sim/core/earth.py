@@ -111,11 +111,6 @@ class Planet:
         """Semi-minor axis b = a (1 - f), ft."""
         return self.equatorial_radius_ft * (1.0 - self.flattening)
 
-    @property
-    def is_sphere(self) -> bool:
-        """True for a round planet (flattening 0)."""
-        return self.flattening == 0.0
-
 
 _GM = 3.986004418e14 * FT_PER_M**3  # ft^3/s^2: WGS-84 GM = 3.986004418e14 m^3/s^2
 _OMEGA = 7.292115e-5  # rad/s, WGS-84

@@ -9,12 +9,13 @@ from __future__ import annotations
 # compiled into the kernels
 import math
 
+from flightsim.validation import DEG  # rad per deg: defined once, on the base floor
+
 FT_PER_M = 1.0 / 0.3048
 M_PER_FT = 0.3048
 KG_PER_SLUG = 14.593902937206364
 N_PER_LBF = 4.4482216152605
 G0_FT_S2 = 9.80665 / 0.3048
-DEG = math.pi / 180.0
 KT_TO_FT_S = 1852.0 / 3600.0 / 0.3048
 
 #: unit -> (kind, factor to the internal unit of that kind)
