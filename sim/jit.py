@@ -158,4 +158,17 @@ class CompileProgress(_event.Listener):
 if progress_wanted():
     _event.register("numba:compile", CompileProgress())
 
-__all__ = ["numba", "cache_folder", "CompileProgress"]
+
+
+def typed(kernel, *args):
+    """``kernel`` compiled for the types of ``args``: a function to call many times from Python
+    with arguments of those same types (not checked: pass the same dtypes, dimensions and
+    contiguity every call).
+
+    numba types a named-tuple argument in Python at every call (a few microseconds, about twice
+    a flat argument list); the compiled entry point skips that dispatch.
+    """
+    return kernel.compile(tuple(numba.typeof(a) for a in args))
+
+
+__all__ = ["numba", "cache_folder", "CompileProgress", "typed"]

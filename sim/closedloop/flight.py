@@ -73,7 +73,7 @@ from flightsim.core.model import Aircraft
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.simulate import FlightInterrupted, FlightLog
 from flightsim.core.units import wrap_angle
-from flightsim.jit import numba
+from flightsim.jit import numba, typed
 from flightsim.validation import check_log_size
 
 #: derived signals the runner can measure besides outputs and states
@@ -1085,6 +1085,7 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
     """
     model = params.arrays
     sensing = Sensing(midx, mtrim, mwrap)
+    segment = None  # _segment compiled for this flight's argument types (it is called every frame)
     ne = eidx.size
     u = u0.copy()
     measure(t0, X[0], u, model, xd_s, y_s, work[6], sensing, NZ[0], m)
@@ -1106,8 +1107,10 @@ def _python_loop(params, autopilot, t0, dt, spf, n, env, u0, eidx, midx, mtrim, 
         u[eidx] += e
         f += 1
         noise_next = NZ[min(f, NZ.shape[0] - 1)]
-        rows, st = _segment(t0, dt, k, steps, u, model, env, X, Y, U, work, sensing, noise_next, m, xd_s,
-                            y_s)
+        args = (t0, dt, k, steps, u, model, env, X, Y, U, work, sensing, noise_next, m, xd_s, y_s)
+        if segment is None:
+            segment = typed(_segment, *args)
+        rows, st = segment(*args)
         if st != ST_COMPLETED:
             return rows, st
         k += steps

@@ -91,6 +91,7 @@ from flightsim.core.state import dcm_from_quaternion, make_geodetic_state
 from flightsim.core.units import DEG, KT_TO_FT_S
 from flightsim.daveml.parse import DaveMLModel, load_daveml
 from flightsim.daveml.tape import TapeError, TapePart, compile_tape
+from flightsim.jit import typed
 
 __all__ = [
     "CASE_IDS",
@@ -510,13 +511,15 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
     u0 = np.zeros(nu)
     fe = slice(dyn.P_FEXT, dyn.P_FEXT + 6)
 
+    kernel = typed(dyn.evaluate, 0.0, u0, u0, packed, xd, y, cw)  # every call: float64 vectors
+
     def f(t: float, x: np.ndarray, z: np.ndarray):
         pf[fe] = 0.0
-        dyn.evaluate(t, x, u0, packed, xd, y, cw)
+        kernel(float(t), x, u0, packed, xd, y, cw)
         u, fm, zd, rec = model(t, y, z)
         pf[fe] = fm
-        u = np.asarray(u, dtype=float)
-        dyn.evaluate(t, x, u, packed, xd, y, cw)
+        u = np.ascontiguousarray(u, dtype=float)
+        kernel(float(t), x, u, packed, xd, y, cw)
         return xd.copy(), np.asarray(zd, dtype=float), y.copy(), u, rec
 
     nlog = n // every + 1
