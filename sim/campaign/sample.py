@@ -52,7 +52,7 @@ class Prepared:
     """A case resolved to arrays (see the module docstring)."""
 
     case: object
-    arrays: tuple
+    arrays: Model
     env: np.ndarray
     law: tuple
     x0: np.ndarray
@@ -130,7 +130,7 @@ def prepare(case) -> Prepared:
 class SampleInputs:
     """A dispersed sample, ready to fly."""
 
-    arrays: tuple
+    arrays: Model
     x0: np.ndarray
     wind: np.ndarray
     cdelay_steps: float
@@ -244,7 +244,7 @@ def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
                                                     math.asin(vv / V) + air_off[2])
     # lag -> the filter gain of a first-order lag sampled at the control rate
     lag_a = np.where(lag > 0, 1.0 - np.exp(-prep.period / np.maximum(lag, 1e-300)), 1.0)
-    return SampleInputs((pf, terms, tabi, tabf, act, eng, sen, prg), x0, wind, cd, sd, lag_a, bias, std,
+    return SampleInputs(Model(pf, terms, tabi, tabf, act, eng, sen, prg), x0, wind, cd, sd, lag_a, bias, std,
                         None if turb is None else tuple(turb))
 
 
