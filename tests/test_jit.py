@@ -9,8 +9,10 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
+import flightsim
 import pytest
 
 
@@ -107,3 +109,20 @@ def test_a_users_folder_named_like_a_cache_is_still_a_base(tmp_path):
     got = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout.strip()
     assert got.startswith(str(tmp_path / "numba-mine" / "numba-"))
+
+
+def test_the_cache_key_covers_modules_whose_numbers_the_kernels_compile_in(tmp_path):
+    """The kernels freeze module-level ints (flightsim.core.signals' layouts) and inline
+    functions of modules without numba (flightsim.core.units.wrap_angle): those modules say so
+    on a line of their own, and a change to them changes the key."""
+    from flightsim.jit import cache_folder
+
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "layout.py").write_text("# compiled into the kernels\nN = 1\n")
+    k1 = cache_folder(pkg)
+    (pkg / "layout.py").write_text("# compiled into the kernels\nN = 2\n")
+    assert cache_folder(pkg) != k1
+    for name in ("core/signals.py", "core/units.py"):
+        text = (Path(flightsim.__file__).parent / name).read_text(encoding="utf-8")
+        assert "\n# compiled into the kernels\n" in text, name
