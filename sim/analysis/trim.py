@@ -45,6 +45,7 @@ from flightsim.core.model import Aircraft
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.state import body_velocity, dcm_from_quaternion, make_state, quaternion_from_euler
 from flightsim.core.units import DEG, KT_TO_FT_S
+from flightsim.jit import typed
 
 #: complex step: derivatives are ``imag(f(x + i h)) / h``, exact to round-off
 H_STEP = 1e-30
@@ -259,9 +260,11 @@ class TrimPoint:
 def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(XD, Y)`` of the one dynamics function for each row of ``X`` (states) and ``U`` (inputs).
 
-    Used for complex-step Jacobians (one row per perturbed variable): the compiled
-    kernel runs on preallocated rows, all in one call
-    (:func:`flightsim.core.dynamics.evaluate_rows`).
+    Used for complex-step Jacobians (one row per perturbed variable). The compiled
+    kernel :func:`flightsim.core.dynamics.evaluate` is called directly on preallocated
+    rows, through its entry point for these argument types (:func:`flightsim.jit.typed`).
+    It is deliberately not wrapped in a compiled loop: that loop would compile the whole
+    kernel once more.
     """
     dtype = np.result_type(X, U, np.float64)
     X = np.ascontiguousarray(X, dtype=dtype)
@@ -270,7 +273,12 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
     XD = np.zeros((n, params.nx), dtype=dtype)
     Y = np.zeros((n, params.ny), dtype=dtype)
     CW = np.zeros((n, params.scratch_size), dtype=dtype)
-    dyn.evaluate_rows(0.0, X, U, params.arrays, XD, Y, CW)
+    if n == 0:
+        return XD, Y
+    model = params.arrays
+    kernel = typed(dyn.evaluate, 0.0, X[0], U[0], model, XD[0], Y[0], CW[0])
+    for k in range(n):
+        kernel(0.0, X[k], U[k], model, XD[k], Y[k], CW[k])
     return XD, Y
 
 

@@ -754,10 +754,3 @@ def evaluate(t, x, u, model, xdot, y, cw):
         else:
             y[NY_BASE + nc + s] = sig
 
-
-@numba.njit(cache=True, error_model="numpy", _nrt=False)
-def evaluate_rows(t, X, U, model, XD, Y, CW):
-    """:func:`evaluate` at each row of ``X`` (states) and ``U`` (inputs), into the rows of ``XD``,
-    ``Y`` and ``CW``: many points (the columns of a complex-step Jacobian) in one call."""
-    for k in range(X.shape[0]):
-        evaluate(t, X[k], U[k], model, XD[k], Y[k], CW[k])
