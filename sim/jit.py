@@ -95,6 +95,7 @@ def progress_wanted() -> bool:
 
 _use_cache_folder()
 import numba  # noqa: E402  (after its cache folder is set: numba reads NUMBA_CACHE_DIR on import)
+import numpy as np  # noqa: E402  (numba has imported it)
 from numba.core import event as _event  # noqa: E402
 
 
@@ -160,15 +161,34 @@ if progress_wanted():
 
 
 
+_TYPED: dict = {}
+
+
+def _type_key(a):
+    """What numba's type of an argument depends on, cheaply: arrays by dtype, dimensions and
+    flags, tuples by their class and items, anything else by its Python type."""
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (a.dtype.str, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+    if isinstance(a, tuple):
+        return (type(a), tuple(_type_key(v) for v in a))
+    return type(a)
+
+
 def typed(kernel, *args):
     """``kernel`` compiled for the types of ``args``: a function to call many times from Python
     with arguments of those same types (not checked: pass the same dtypes, dimensions and
     contiguity every call).
 
     numba types a named-tuple argument in Python at every call (a few microseconds, about twice
-    a flat argument list); the compiled entry point skips that dispatch.
+    a flat argument list); the compiled entry point skips that dispatch. Looked up once per
+    kernel and argument types (numba's own look-up takes its compiler lock).
     """
-    return kernel.compile(tuple(numba.typeof(a) for a in args))
+    key = (kernel, tuple(_type_key(a) for a in args))
+    fn = _TYPED.get(key)
+    if fn is None:
+        fn = _TYPED[key] = kernel.compile(tuple(numba.typeof(a) for a in args))
+    return fn
 
 
 __all__ = ["numba", "cache_folder", "CompileProgress", "typed"]

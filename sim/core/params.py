@@ -19,6 +19,7 @@ from flightsim.core.model import DAVEML_THRUST, Aircraft
 from flightsim.core.signals import PLANET_RIGID_STATES, RIGID_STATES, Signal
 from flightsim.core.units import G0_FT_S2
 from flightsim.daveml.tape import H_NREG
+from flightsim.jit import typed
 
 #: planet names an :class:`Environment` accepts
 PLANET_NAMES = ("flat", *PLANETS)
@@ -413,6 +414,7 @@ def evaluate(t: float, x: np.ndarray, u: np.ndarray, params: Params) -> tuple[np
     xdot = np.zeros(params.nx, dtype=dtype)
     y = np.zeros(params.ny, dtype=dtype)
     cw = np.zeros(params.scratch_size, dtype=dtype)
-    dyn.evaluate(float(t), x, u, params.arrays, xdot, y, cw)
+    t = float(t)
+    typed(dyn.evaluate, t, x, u, params.arrays, xdot, y, cw)(t, x, u, params.arrays, xdot, y, cw)
     return xdot, y
 
