@@ -46,6 +46,7 @@ import scipy.linalg
 from flightsim.autopilots.base import Autopilot, DiscreteLaw, OperatingPoint
 from flightsim.closedloop.profiles import Profile, as_profile, sample
 from flightsim.core import dynamics as dyn
+from flightsim.core.aircraft import Aircraft
 from flightsim.core.integrate import (
     ENV_ALPHA_MAX,
     ENV_ALPHA_MIN,
@@ -69,7 +70,6 @@ from flightsim.core.integrate import (
     make_work,
     rk4_step,
 )
-from flightsim.core.model import Aircraft
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.simulate import FlightInterrupted, FlightLog
 from flightsim.core.units import wrap_angle

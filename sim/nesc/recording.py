@@ -5,7 +5,7 @@ One recording per case (``"NESC case <id>: <title>"``), several cases merged int
 
 ``/check/<signal>``
     The test itself: our deviation from the participants' mean, and the band (plus and
-    minus the verdict's limit, :mod:`flightsim.nesc.cases`), at the comparison's 10 Hz times.
+    minus the verdict's limit, :mod:`flightsim.nesc.comparison`), at the comparison's 10 Hz times.
 ``/signals/<signal>/flightsim``, ``/signals/<signal>/<sim_NN>``
     Our trajectory and each participant's, in the NESC units.
 ``/path/flightsim``, ``/path/<sim_NN>``
@@ -25,19 +25,21 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-from flightsim.nesc.cases import WRAPPED, CaseComparison, Trajectory, _wrap, reference_values
+from flightsim.nesc.comparison import CaseComparison, reference_values, wrap_deg
+from flightsim.nesc.flights import WRAPPED, Trajectory
+from flightsim.recording import RecordingError
 from flightsim.recording.process import temp_folder
 from flightsim.recording.recorder import (
     DEFAULT_GRPC_URL,
     TIMELINE,
-    RecordingError,
     package_versions,
     viewer_listening,
 )
 from flightsim.recording.view import time_axis
 from flightsim.scenario.recording import place_files
 
-__all__ = ["GROUPS", "case_blueprint", "case_summary_markdown", "group_of", "record_case", "record_cases"]
+__all__ = ["GROUPS", "CaseRecordings", "case_blueprint", "case_summary_markdown", "group_of", "record_case",
+           "record_cases"]
 
 #: the participants' colours (sim_01 .. sim_06) and ours
 _SIM_COLORS = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (140, 86, 75), (227, 119, 194),
@@ -117,7 +119,7 @@ def group_of(name: str) -> str:
 def case_blueprint(signals: Sequence[str], compared: Sequence[str], has_path: bool):
     """The check and the signals, a tab per group of signals (one plot each), the 3-D path; the
     summary beside."""
-    import rerun.blueprint as rrb
+    import rerun.blueprint as rrb  # lazy: rerun, for recordings only
 
     axis = time_axis()  # the whole case, zoomed together
 
@@ -143,7 +145,7 @@ def record_case(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
                 comparison: CaseComparison | None, path: Path | None = None, *, spawn: bool = False,
                 connect: str | None = None, properties: Mapping | None = None) -> None:
     """One case's recording: to a file, a spawned viewer and/or a running one."""
-    import rerun as rr
+    import rerun as rr  # lazy: rerun, for recordings only
 
     t = traj.t
     names = [n for n in traj.columns if n != "time"]
@@ -196,7 +198,7 @@ def record_case(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
         ok = fin.sum(axis=0) >= 2
         m = np.where(fin[:, ok], vals[:, ok], 0.0).sum(axis=0) / fin[:, ok].sum(axis=0)
         d = traj.columns[s.name][ok] - m
-        d = _wrap(d) if s.name in WRAPPED else d
+        d = wrap_deg(d) if s.name in WRAPPED else d
         lim = np.full(d.size, s.limit)
         series(f"check/{_entity(s.name)}", t[ok], np.column_stack([d, lim, -lim]),
                ["ours - mean", "+band", "-band"], [_OURS, (200, 60, 60), (200, 60, 60)], [2.0, 1.0, 1.0])
@@ -215,26 +217,61 @@ def record_case(traj: Trajectory, refs: Mapping[str, Mapping[str, np.ndarray]],
     rec.disconnect()
 
 
+class CaseRecordings:
+    """The recording of a ``flightsim nesc`` run, written case by case as each is flown.
+
+    :meth:`add` records a finished case at once (to a file of its own in a temporary folder,
+    and to the viewers); :meth:`finish` puts the files at ``path`` (merged) and returns them. An
+    interrupted run calls :meth:`finish` too, and keeps the cases it finished. The temporary
+    folder goes on every way out (use it as a context manager).
+    """
+
+    def __init__(self, path: Path | None, *, spawn: bool = False, connect: str | None = None,
+                 properties: Mapping | None = None) -> None:
+        self.path = None if path is None else Path(path)
+        self.spawn, self.connect, self.properties = spawn, connect, dict(properties or {})
+        self._tmp = None if path is None else Path(temp_folder("nesc-rrd", beside=self.path))
+        self._files: list[Path] = []
+        self._k = 0
+
+    def add(self, traj: Trajectory, refs: Mapping, comparison: CaseComparison | None) -> None:
+        """Record one finished case."""
+        k, self._k = self._k, self._k + 1
+        spawn = self.spawn and k == 0  # the first case starts the viewer, the next connect to it
+        connect = self.connect if self.connect is not None else ("default" if self.spawn and k else None)
+        f = None if self._tmp is None else self._tmp / f"{k:02d}.rrd"
+        if f is None and not spawn and connect is None:
+            return
+        record_case(traj, refs, comparison, f, spawn=spawn, connect=connect, properties=self.properties)
+        if f is not None:
+            self._files.append(f)
+
+    def finish(self) -> list[Path]:
+        """Put the recorded cases at ``path`` (one file; one per case beside it when the ``rerun``
+        tool cannot merge) and return the files; none without a path or a case."""
+        files, self._files = self._files, []
+        if self.path is None or not files:
+            return []
+        return place_files(files, self.path)[0]
+
+    def close(self) -> None:
+        """Remove the temporary folder (what :meth:`finish` did not place goes with it)."""
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def __enter__(self) -> CaseRecordings:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def record_cases(entries: Sequence[tuple[Trajectory, Mapping, CaseComparison | None]],
                  path: Path | None, *, spawn: bool = False, connect: str | None = None,
                  properties: Mapping | None = None) -> list[Path]:
     """Record several cases: one recording each, merged into ``path`` (or one file each beside it
     when the ``rerun`` tool cannot merge). Returns the files written."""
-    if path is None:
-        for k, (traj, refs, cmp) in enumerate(entries):
-            record_case(traj, refs, cmp, None, spawn=spawn and k == 0,
-                        connect=connect if connect is not None else ("default" if spawn and k else None),
-                        properties=properties)
-        return []
-    tmp = Path(temp_folder("nesc-rrd"))
-    try:
-        files = []
-        for k, (traj, refs, cmp) in enumerate(entries):
-            f = tmp / f"{k:02d}.rrd"
-            record_case(traj, refs, cmp, f, spawn=spawn and k == 0,
-                        connect=connect if connect is not None else ("default" if spawn and k else None),
-                        properties=properties)
-            files.append(f)
-        return place_files(files, Path(path))[0]
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with CaseRecordings(path, spawn=spawn, connect=connect, properties=properties) as rec:
+        for traj, refs, cmp in entries:
+            rec.add(traj, refs, cmp)
+        return rec.finish()
