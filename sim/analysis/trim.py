@@ -87,6 +87,7 @@ from flightsim.core.state import (
     quaternion_multiply,
 )
 from flightsim.core.units import DEG, KT_TO_FT_S
+from flightsim.jit import typed
 
 #: complex step: derivatives are ``imag(f(x + i h)) / h``, exact to round-off
 H_STEP = 1e-30
@@ -298,7 +299,8 @@ class TrimPoint:
                 flight[f"{k}_deg"] = math.degrees(v)
         keys = ("V", "alpha", "beta", "qbar", "mach", "gamma", "nz", "ay", "thrust", "CL", "CD", "CX",
                 "CZ", "Cm")
-        outs = {k: float(self.y[self.params._yidx[k]]) for k in keys if k in self.params._yidx}
+        yi = self.params.output_indices
+        outs = {k: float(self.y[yi[k]]) for k in keys if k in yi}
         return {
             "aircraft": self.params.aircraft.name,
             "planet": self.params.env.planet_name,
@@ -321,9 +323,9 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
 
     Used for complex-step Jacobians (one row per perturbed variable). The compiled
     kernel :func:`flightsim.core.dynamics.evaluate` is called directly on preallocated
-    rows (a microsecond or two a call). It is deliberately not wrapped in a
-    compiled loop of this module: numba's cache would keep such a loop compiled
-    against an older kernel when only ``dynamics.py`` changes.
+    rows, through its entry point for these argument types (:func:`flightsim.jit.typed`).
+    It is deliberately not wrapped in a compiled loop: that loop would compile the whole
+    kernel once more.
     """
     dtype = np.result_type(X, U, np.float64)
     X = np.ascontiguousarray(X, dtype=dtype)
@@ -332,10 +334,12 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
     XD = np.zeros((n, params.nx), dtype=dtype)
     Y = np.zeros((n, params.ny), dtype=dtype)
     CW = np.zeros((n, params.scratch_size), dtype=dtype)
-    arrays = params.arrays
-    kernel = dyn.evaluate
+    if n == 0:
+        return XD, Y
+    model = params.arrays
+    kernel = typed(dyn.evaluate, 0.0, X[0], U[0], model, XD[0], Y[0], CW[0])
     for k in range(n):
-        kernel(0.0, X[k], U[k], *arrays, XD[k], Y[k], CW[k])
+        kernel(0.0, X[k], U[k], model, XD[k], Y[k], CW[k])
     return XD, Y
 
 
@@ -396,7 +400,7 @@ def internal_states(params: Params, c: dict, base: np.ndarray, U: np.ndarray,
     X[:, dyn.X_RATE] = c["p"]
     X[:, dyn.X_RATE + 1] = c["q"]
     X[:, dyn.X_RATE + 2] = c["r"]
-    _, _, _, _, act, eng, _, _ = params.arrays
+    act, eng = params.arrays.act, params.arrays.eng
     aux = aux or {}
     for i in range(params.nu):
         if act[i, dyn.A_TYPE] > 0:
@@ -616,7 +620,7 @@ def _setup(params: Params, cond: FlightCondition, fixed_controls: dict) -> _Prob
         if name not in fixed_controls:
             free.append(i)
             unknowns.append(name)
-    act = params.arrays[4]
+    act = params.arrays.act
     lo = np.array([act[i, dyn.A_MIN] for i in free])
     hi = np.array([act[i, dyn.A_MAX] for i in free])
     base = make_state(params, V, h, controls=u_fixed)

@@ -92,12 +92,12 @@ class FlightLog:
 
     def __getitem__(self, name: str) -> np.ndarray:
         p = self.params
-        if name in p._yidx:
-            return self.Y[:, p._yidx[name]]
-        if name in p._sidx:
-            return self.X[:, p._sidx[name]]
-        if name.endswith("_cmd") and name[:-4] in p._uidx:
-            return self.U[:, p._uidx[name[:-4]]]
+        if name in p.output_indices:
+            return self.Y[:, p.output_indices[name]]
+        if name in p.state_indices:
+            return self.X[:, p.state_indices[name]]
+        if name.endswith("_cmd") and name[:-4] in p.input_indices:
+            return self.U[:, p.input_indices[name[:-4]]]
         raise KeyError(f"unknown column {name!r}; known: {', '.join(self.columns())}")
 
     def __len__(self) -> int:
@@ -209,7 +209,7 @@ def simulate(
     try:  # compiled calls of INTERRUPT_STEPS: Ctrl-C lands between two, at a known time
         while k < n and status == 0:  # (the model is autonomous: the chunks give the same bits)
             k1 = min(k + INTERRUPT_STEPS, n)
-            got, status = integrate.rk4_run(t0 + k * dt, X[k], U[k:k1], dt, *params.arrays, env_vec,
+            got, status = integrate.rk4_run(t0 + k * dt, X[k], U[k:k1], dt, params.arrays, env_vec,
                                             X[k:k1 + 1], Y[k:k1 + 1])
             rows, k = k + got, k1
     except FlightInterrupted:

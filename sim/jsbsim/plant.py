@@ -315,7 +315,7 @@ class JSBSimPlant:
         phi, theta, psi = col("phi"), col("theta"), col("psi")
         psi = -((math.pi - psi) % (2.0 * math.pi) - math.pi)
         quat = np.asarray(quaternion_from_euler(phi, theta, psi)).reshape(4, n).T
-        si = p._sidx
+        si = p.state_indices
         X[:, si["north"]], X[:, si["east"]], X[:, si["down"]] = ned.T
         for k in ("u", "v", "w", "p", "q", "r"):
             X[:, si[k]] = col(k)
@@ -326,7 +326,7 @@ class JSBSimPlant:
                 X[:, si[f"act_{name}"]] = (ch.position_gain * col(f"state:{name}") if ch.state else pos)
             if f"act_{name}_rate" in si:
                 X[:, si[f"act_{name}_rate"]] = ch.position_gain * col(f"rate:{name}") if ch.rate else 0.0
-            Y[:, p._yidx[name]] = pos
+            Y[:, p.output_indices[name]] = pos
         for en in ac.engines:
             k = f"eng_{en.name}"
             if k in si:
@@ -334,7 +334,7 @@ class JSBSimPlant:
                     X[:, si[k]] = col(f"eng:{en.name}")
                 else:
                     X[:, si[k]] = self.effector(raw, en.throttle)
-        yi = p._yidx
+        yi = p.output_indices
         for k in _DIRECT_OUTPUTS:
             Y[:, yi[k]] = col(k)
         for k in ("psi", "chi"):  # JSBSim's 0..2 pi as flightsim's (-pi, pi]

@@ -55,11 +55,11 @@ from flightsim.closedloop.flight import (
     STATUS,
     Flight,
     FlightError,
-    _stop_reason,
     check_autopilot_call,
     predict_linear,
     setup_flight,
     steps_per_frame,
+    stop_reason,
     trim_vectors,
 )
 from flightsim.closedloop.profiles import Profile
@@ -198,7 +198,7 @@ def fly_jsbsim(
     rows = raw.shape[0]
     X, Y = plant.convert(raw, S)
     t = t0 + dt * np.arange(rows)
-    reason = _stop_reason(params, status, float(t[-1]), Y[rows - 1], plant.params_env, E[rows - 1],
+    reason = stop_reason(params, status, float(t[-1]), Y[rows - 1], plant.params_env, E[rows - 1],
                           autopilot.effectors)
     meta = {"aircraft": params.aircraft.name, "dt": dt, "integrator": "jsbsim", "duration": duration,
             "planet": "jsbsim-flat" if plant.flat_radius_ft else "jsbsim-wgs84", "plant": "jsbsim"}

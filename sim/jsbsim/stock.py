@@ -638,7 +638,7 @@ def _x15_gearing(fdm, params: Params, delta: float = 1e-3) -> dict[str, tuple[fl
             u2 = u.copy()
             u2[i] += s
             x2 = tp.x.copy()
-            st = params.state_index(f"act_{name}") if f"act_{name}" in params._sidx else None
+            st = params.state_index(f"act_{name}") if f"act_{name}" in params.state_indices else None
             if st is not None:
                 x2[st] += s
             ys.append(evaluate(0.0, x2, u2, params)[1][params.output_index(out_name)])

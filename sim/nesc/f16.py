@@ -225,8 +225,8 @@ def trim_f16(model: F16Model, params: Params, ic: InitialCondition,
     saved = model.commands, model.trim
     fixed = dict(commands or {})
     model.commands = lambda t, y, aux: fixed
-    pf0, terms, tabi, tabf, act, eng, sen, prg = params.arrays
-    pf = pf0.copy()
+    pf = params.arrays.pf.copy()
+    packed = params.arrays._replace(pf=pf)
     xd = np.zeros(params.nx)
     y = np.zeros(params.ny)
     cw = np.zeros(dyn.N_SCRATCH)
@@ -239,10 +239,10 @@ def trim_f16(model: F16Model, params: Params, ic: InitialCondition,
         model.trim = (thr, stk)
         x = _f16_initial_state(params, ic, theta)
         pf[dyn.P_FEXT:dyn.P_FEXT + 6] = 0.0
-        dyn.evaluate(0.0, x, np.zeros(params.nu), pf, terms, tabi, tabf, act, eng, sen, prg, xd, y, cw)
+        dyn.evaluate(0.0, x, np.zeros(params.nu), packed, xd, y, cw)
         u, fm, _, rec = model(0.0, y, aux)
         pf[dyn.P_FEXT:dyn.P_FEXT + 6] = fm
-        dyn.evaluate(0.0, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xd, y, cw)
+        dyn.evaluate(0.0, x, u, packed, xd, y, cw)
         return x, rec
 
     def resid(v):

@@ -180,8 +180,8 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
     if every < 1 or abs(every * dt - log_dt) > 1e-9 * log_dt or n % every:
         raise NescError(f"log_dt {log_dt} must be a whole number of steps dt {dt} dividing the "
                         f"duration {duration}")
-    pf0, terms, tabi, tabf, act, eng, sen, prg = params.arrays
-    pf = pf0.copy()
+    pf = params.arrays.pf.copy()
+    packed = params.arrays._replace(pf=pf)
     nx, ny, nu = params.nx, params.ny, params.nu
     cw = np.zeros(dyn.N_SCRATCH)
     y = np.zeros(ny)
@@ -192,11 +192,11 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
 
     def f(t: float, x: np.ndarray, z: np.ndarray):
         pf[fe] = 0.0
-        dyn.evaluate(t, x, u0, pf, terms, tabi, tabf, act, eng, sen, prg, xd, y, cw)
+        dyn.evaluate(t, x, u0, packed, xd, y, cw)
         u, fm, zd, rec = model(t, y, z)
         pf[fe] = fm
         u = np.asarray(u, dtype=float)
-        dyn.evaluate(t, x, u, pf, terms, tabi, tabf, act, eng, sen, prg, xd, y, cw)
+        dyn.evaluate(t, x, u, packed, xd, y, cw)
         return xd.copy(), np.asarray(zd, dtype=float), y.copy(), u, rec
 
     nlog = n // every + 1
@@ -216,7 +216,7 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
         if k % every == 0:
             X[rows], Y[rows], U[rows], Z[rows], R[rows] = x, yk, uk, z, rec
             rows += 1
-            status = integrate._check(x, yk, env)
+            status = integrate.check(x, yk, env)
             if status:
                 break
         if k == n:
