@@ -87,6 +87,28 @@ def test_refly_alone_gives_the_same_bits_and_logging_changes_nothing(case, prep)
     assert a == b
 
 
+def _same_row(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(
+        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a)
+
+
+@pytest.mark.parametrize("variant", ["", ".turbulence"])
+def test_a_batched_chunk_is_each_sample_flown_alone(case, prep, variant):
+    """One compiled call for a chunk (per-sample parameter arrays) gives each row the bits of its
+    sample flown alone, whatever the chunk's bounds (the default file and the one with gusts)."""
+    from flightsim.campaign import batch
+
+    path = str(case.default_dispersions).replace(".dispersions", f"{variant}.dispersions")
+    d = dp.load(path, case)
+    whole = batch.fly_chunk(prep, d, 3, 2, 6)
+    split = batch.fly_chunk(prep, d, 3, 2, 3) + batch.fly_chunk(prep, d, 3, 3, 6)
+    alone = [sp.fly_sample(prep, d, 3, k)[0] for k in range(2, 6)]
+    assert [r["sample"] for r in whole] == [2, 3, 4, 5]
+    assert all(_same_row(a, b) and _same_row(a, c) for a, b, c in zip(whole, split, alone, strict=True))
+    # the samples differ from one another (the parameters and the flights are not one copy)
+    assert len({r["phi_step.interaction"] for r in whole}) == 4
+
+
 def _table(path):
     return pq.read_table(path).sort_by("sample").to_pylist()
 

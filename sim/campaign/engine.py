@@ -2,8 +2,10 @@
 
 The default is an embedded ``dask.distributed.LocalCluster`` of ``workers`` processes with one
 thread each; ``scheduler="tcp://HOST:PORT"`` uses a running cluster instead. The client
-resolves the case once (:func:`flightsim.campaign.sample.prepare`), flies sample 0 itself (which
-compiles the kernel into numba's on-disk cache, or loads it from there), then sends the chunks.
+resolves the case once (:func:`flightsim.campaign.sample.prepare`), flies a chunk of one sample
+itself (which compiles the batched kernel, :mod:`flightsim.campaign.batch`, into numba's on-disk
+cache, or loads it from there), then sends the chunks, a few more than the workers in flight at
+a time (a million samples never wait in memory; each chunk's table is released once written).
 Every worker process imports :mod:`flightsim` before any kernel (unpickling the case does), so
 its ``NUMBA_CACHE_DIR`` is the package's, and it loads the compiled kernel from the cache
 once, not once per task.
@@ -23,6 +25,7 @@ seed and k alone).
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import os
 import sys
@@ -33,9 +36,10 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+from flightsim.campaign.batch import fly_batch, fly_chunk
 from flightsim.campaign.dispersions import Dispersions
 from flightsim.campaign.kernel import fly_leg
-from flightsim.campaign.sample import Prepared, fly_sample
+from flightsim.campaign.sample import Prepared
 
 CHUNK_DEFAULT = 50
 
@@ -57,15 +61,15 @@ def schema(prep: Prepared, disp: Dispersions) -> pa.Schema:
 def kernel_compiles() -> int:
     """How many times this process compiled the campaign kernel instead of loading it from
     numba's cache (0 when every signature came from the cache)."""
-    return int(sum(fly_leg.stats.cache_misses.values()))
+    return int(sum(fly_leg.stats.cache_misses.values()) + sum(fly_batch.stats.cache_misses.values()))
 
 
 def run_chunk(prep: Prepared, disp: Dispersions, seed: int, first: int,
               last: int) -> tuple[int, pa.Table, float, int]:
-    """Fly samples ``first .. last-1``: ``(first, table, seconds, kernel compiles in this
-    process so far)`` (a Dask task)."""
+    """Fly samples ``first .. last-1`` (one batched compiled call): ``(first, table, seconds,
+    kernel compiles in this process so far)`` (a Dask task)."""
     t0 = time.perf_counter()
-    rows = [fly_sample(prep, disp, seed, k)[0] for k in range(first, last)]
+    rows = fly_chunk(prep, disp, seed, first, last)
     sch = schema(prep, disp)
     table = pa.Table.from_pylist(rows, schema=sch)
     return first, table, time.perf_counter() - t0, kernel_compiles()
@@ -129,7 +133,7 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
     todo = [(a, b) for a, b in bounds if a not in done]
     show = _progress_enabled() if progress is None else progress
     # the kernel compiled (or loaded from the cache) here, before any worker needs it
-    fly_sample(prep, disp, seed, 0)
+    fly_chunk(prep, disp, seed, 0, 1)
     table_path = out / "samples.parquet"
     tmp_table = out / "samples.parquet.part"
     writer = pq.ParquetWriter(tmp_table, sch)
@@ -155,10 +159,18 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
             try:
                 n_workers = len(client.scheduler_info()["workers"])
                 fp, fd = client.scatter([prep, disp], broadcast=True)
-                futures = [client.submit(run_chunk, fp, fd, seed, a, b, pure=False) for a, b in todo]
+                # a bounded number of chunks in flight: a million samples never wait in memory
+                window = max(4, 3 * n_workers)
+                queue = iter(todo)
                 t_start = time.perf_counter()
-                for fut in as_completed(futures):
+                pending = as_completed([client.submit(run_chunk, fp, fd, seed, a, b, pure=False)
+                                        for a, b in itertools.islice(queue, window)])
+                for fut in pending:
                     a, table, secs, compiles = fut.result()
+                    fut.release()
+                    nxt = next(queue, None)
+                    if nxt is not None:
+                        pending.add(client.submit(run_chunk, fp, fd, seed, *nxt, pure=False))
                     worker_compiles = max(worker_compiles, compiles)
                     flight_s += secs
                     p = chunk_path(out, a)

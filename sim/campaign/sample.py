@@ -255,20 +255,20 @@ class LegResult:
     log: tuple | None = None
 
 
+def split_delay(v: float) -> tuple[int, float]:
+    """A delay in steps (or frames) as whole ones and a fraction (0 below 1e-9)."""
+    w = int(math.floor(v + 1e-12))
+    f = v - w
+    return w, (0.0 if f < 1e-9 else f)
+
+
 def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = False) -> list[LegResult]:
     """Fly every leg of a dispersed sample."""
     out = []
     A, B, C, D = prep.law
-    params = prep.case.params
-    nx, ny, nu = params.nx, params.ny, params.nu
-    cw = int(math.floor(si.cdelay_steps + 1e-12))
-    cf = si.cdelay_steps - cw
-    if cf < 1e-9:
-        cf = 0.0
-    sw = int(math.floor(si.sdelay_frames + 1e-12))
-    sf = si.sdelay_frames - sw
-    if sf < 1e-9:
-        sf = 0.0
+    nx, ny, nu = prep.case.params.nx, prep.case.params.ny, prep.case.params.nu
+    cw, cf = split_delay(si.cdelay_steps)
+    sw, sf = split_delay(si.sdelay_frames)
     for li, leg in enumerate(prep.legs):
         rng = np.random.default_rng([int(seed), int(k), 1 + li])
         n_frames = leg.R.shape[0]
@@ -288,15 +288,7 @@ def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = 
                                prep.eidx, prep.midx, prep.mtrim, prep.mwrap, leg.R, NZ, gust, si.wind, cw,
                                cf, si.lag_a, sw, sf, leg.mon_idx, leg.mon_trim, leg.mon_wrap, leg.mon_ref,
                                leg.k_from, stats, log, X, Y, U)
-        if status == 0:
-            reason = "completed"
-        else:
-            t = (rows - 1) * prep.dt
-            yrow = Y[rows - 1] if log else np.full(ny, np.nan)
-            reason = (_stop_reason(params, status, t, yrow, prep.env, np.full(len(prep.eidx), np.nan),
-                                   prep.case.autopilot.effectors).split(":")[0] if not log else
-                      _stop_reason(params, status, t, yrow, prep.env, np.full(len(prep.eidx), np.nan),
-                                   prep.case.autopilot.effectors))
+        reason = stop_reason(prep, rows, status, Y[rows - 1] if log else None)
         out.append(LegResult(leg.name, rows, status, reason, stats,
                              (X[:rows], Y[:rows], U[:rows], NZ) if log else None))
     return out
@@ -318,18 +310,35 @@ def leg_stats(prep: Prepared, results: list[LegResult]) -> dict:
     return s
 
 
+def stop_reason(prep: Prepared, rows: int, status: int, yrow: np.ndarray | None) -> str:
+    """Why a leg stopped: ``"completed"``, or the runner's reason (without the values when the
+    outputs were not logged, ``yrow`` None)."""
+    if status == 0:
+        return "completed"
+    params = prep.case.params
+    t = (rows - 1) * prep.dt
+    y = np.full(params.ny, np.nan) if yrow is None else yrow
+    text = _stop_reason(params, status, t, y, prep.env, np.full(len(prep.eidx), np.nan),
+                        prep.case.autopilot.effectors)
+    return text if yrow is not None else text.split(":")[0]
+
+
+def sample_row(prep: Prepared, k: int, x: dict, results: list[LegResult]) -> dict:
+    """The row of ``samples.parquet`` of sample ``k`` (drawn ``x``) from its legs' results."""
+    values = prep.case.evaluate(leg_stats(prep, results))
+    passed, margin = prep.case.judge(values)
+    # the short reason (a logged flight's carries the values at the stop; a row is the same logged or not)
+    stops = [f"{r.name}: {r.reason.split(':')[0]}" for r in results if r.status != 0]
+    return {"sample": int(k), **{c: float(v) for c, v in x.items()},
+            **{m.name: (bool(values[m.name]) if m.kind == "true" else float(values[m.name]))
+               for m in prep.case.metrics},
+            "margin": margin, "passed": passed, "stop_reason": "; ".join(stops) or "completed"}
+
+
 def fly_sample(prep: Prepared, disp: Dispersions, seed: int, k: int, log: bool = False) -> tuple[dict, list]:
     """Sample ``k``: ``(row, leg results)``; the row has ``sample``, every drawn parameter,
     every metric, ``margin``, ``passed`` and ``stop_reason``."""
     x = disp.sample(seed, k)
     si = apply(prep, disp, x)
     results = fly_inputs(prep, si, seed, k, log=log)
-    values = prep.case.evaluate(leg_stats(prep, results))
-    passed, margin = prep.case.judge(values)
-    stops = [f"{r.name}: {r.reason}" for r in results if r.status != 0]
-    row = {"sample": int(k), **{c: float(v) for c, v in x.items()},
-           **{m.name: (bool(values[m.name]) if m.kind == "true" else float(values[m.name]))
-              for m in prep.case.metrics},
-           "margin": margin, "passed": passed, "stop_reason": "; ".join(stops) or "completed"}
-    return row, results
-
+    return sample_row(prep, k, x, results), results

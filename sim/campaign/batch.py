@@ -1,0 +1,127 @@
+"""A chunk of campaign samples flown by one compiled call, from per-sample parameter arrays.
+
+:func:`fly_chunk` draws and applies samples ``first .. last-1`` (:mod:`flightsim.campaign.sample`),
+stacks what they disperse into 2-D and 3-D arrays (one row per sample: the scalar parameter
+vector, the aero terms, actuators, engines, initial state, wind, delays, sensor lags; per leg
+the noise and gust tables), and flies every leg of every sample in one call of
+:func:`fly_batch`. That loop runs each (sample, leg) through
+:func:`flightsim.campaign.kernel.fly_leg` with logging off: the statistics (peaks, sums of
+squares, final values) are computed as it flies, nothing per step is kept, and a row is the
+same bits as its sample flown alone by :func:`flightsim.campaign.sample.fly_sample` (the same
+kernel on the same inputs; ``tests/test_campaign.py`` checks it).
+
+What stays in Python per sample is what numba cannot reproduce bit for bit with NumPy's
+generators: drawing the parameters and the noise and gust tables from ``default_rng([S, k,
+...])``, and turning the statistics into the scenario's metrics (its ``evaluate``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from flightsim.campaign import turbulence as tb
+from flightsim.campaign.kernel import N_STATS, fly_leg
+from flightsim.campaign.sample import LegResult, Prepared, apply, sample_row, split_delay, stop_reason
+from flightsim.jit import numba
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def fly_batch(dt, spf, n, ny, PF, TERMS, tabi, tabf, ACT, ENG, sen, prg, env, LA, LB, LC, LD, X0, utrim,
+              eidx, midx, mtrim, mwrap, R, NZ, GUST, WIND, CW, CF, LAG, SW, SF, MON_IDX, MON_TRIM,
+              MON_WRAP, MON_REF, NMON, K_FROM, GN, STATS, ROWS, STATUS):
+    """Fly every leg ``l`` of every sample ``s`` (``ny`` outputs): ``STATS[l, s]``, ``ROWS[l, s]``,
+    ``STATUS[l, s]`` as :func:`~flightsim.campaign.kernel.fly_leg` returns them.
+
+    Per sample (first axis ``s``): ``PF, TERMS, ACT, ENG, X0, WIND, CW, CF, LAG, SW, SF``; per leg
+    (first axis ``l``): ``R, MON_*`` (monitored signals padded to the longest leg, ``NMON[l]``
+    used), ``K_FROM``; per leg and sample: ``NZ, GUST, STATS`` (``GN[s]`` gust rows: 0 for none).
+    """
+    ns = PF.shape[0]
+    nl = R.shape[0]
+    X = np.zeros((1, X0.shape[1]))
+    Y = np.zeros((1, ny))  # fly_leg sizes its outputs from Y
+    U = np.zeros((1, utrim.shape[0]))
+    for s in range(ns):
+        for l in range(nl):  # noqa: E741 (the leg index, as in the docstring)
+            pf = PF[s].copy()  # fly_leg writes the wind into pf
+            m = NMON[l]
+            rows, status = fly_leg(dt, spf, n, pf, TERMS[s], tabi, tabf, ACT[s], ENG[s], sen, prg, env,
+                                   LA, LB, LC, LD, X0[s], utrim, eidx, midx, mtrim, mwrap, R[l],
+                                   NZ[l, s], GUST[l, s, :GN[s]], WIND[s], CW[s], CF[s], LAG[s], SW[s], SF[s],
+                                   MON_IDX[l, :m], MON_TRIM[l, :m], MON_WRAP[l, :m], MON_REF[l, :, :m],
+                                   K_FROM[l], STATS[l, s, :m], False, X, Y, U)
+            ROWS[l, s] = rows
+            STATUS[l, s] = status
+
+
+def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int) -> list[dict]:
+    """The rows of ``samples.parquet`` for samples ``first .. last-1`` (one :func:`fly_batch` call)."""
+    ks = list(range(first, last))
+    ns = len(ks)
+    legs = prep.legs
+    nl = len(legs)
+    pf0, terms0, tabi, tabf, act0, eng0, sen, prg = prep.arrays
+    nm = len(prep.midx)
+    n_frames = legs[0].R.shape[0]
+    xs = []
+    PF = np.empty((ns, *pf0.shape))
+    TERMS = np.empty((ns, *terms0.shape))
+    ACT = np.empty((ns, *act0.shape))
+    ENG = np.empty((ns, *eng0.shape))
+    X0 = np.empty((ns, prep.x0.shape[0]))
+    WIND = np.empty((ns, 3))
+    CW = np.empty(ns, dtype=np.int64)
+    CF = np.empty(ns)
+    SW = np.empty(ns, dtype=np.int64)
+    SF = np.empty(ns)
+    LAG = np.empty((ns, nm))
+    NZ = np.empty((nl, ns, n_frames, nm))
+    turb = disp.turbulence is not None
+    GUST = np.zeros((nl, ns, prep.n if turb else 0, 3))
+    GN = np.zeros(ns, dtype=np.int64)
+    for s, k in enumerate(ks):
+        x = disp.sample(seed, k)
+        xs.append(x)
+        si = apply(prep, disp, x)
+        PF[s], TERMS[s], _, _, ACT[s], ENG[s], _, _ = si.arrays
+        X0[s] = si.x0
+        WIND[s] = si.wind
+        CW[s], CF[s] = split_delay(si.cdelay_steps)
+        SW[s], SF[s] = split_delay(si.sdelay_frames)
+        LAG[s] = si.lag_a
+        for li in range(nl):  # the random inputs in fly_inputs's order: noise, then gusts
+            rng = np.random.default_rng([int(seed), int(k), 1 + li])
+            NZ[li, s] = si.bias + si.noise_std * rng.standard_normal((n_frames, nm))
+            if turb and si.turbulence[1] > 0:
+                GN[s] = prep.n
+                GUST[li, s] = tb.gusts(si.turbulence[0], si.turbulence[1], si.turbulence[2], prep.V_trim,
+                                       prep.dt, prep.n, rng)
+    nmon = max(len(leg.monitor) for leg in legs)
+    MON_IDX = np.zeros((nl, nmon), dtype=np.int64)
+    MON_TRIM = np.zeros((nl, nmon))
+    MON_WRAP = np.zeros((nl, nmon), dtype=np.bool_)
+    MON_REF = np.zeros((nl, prep.n + 1, nmon))
+    NMON = np.array([len(leg.monitor) for leg in legs], dtype=np.int64)
+    for li, leg in enumerate(legs):
+        m = len(leg.monitor)
+        MON_IDX[li, :m] = leg.mon_idx
+        MON_TRIM[li, :m] = leg.mon_trim
+        MON_WRAP[li, :m] = leg.mon_wrap
+        MON_REF[li, :, :m] = leg.mon_ref
+    R = np.stack([leg.R for leg in legs])
+    K_FROM = np.array([leg.k_from for leg in legs], dtype=np.int64)
+    STATS = np.zeros((nl, ns, nmon, N_STATS))
+    ROWS = np.zeros((nl, ns), dtype=np.int64)
+    STATUS = np.zeros((nl, ns), dtype=np.int64)
+    A, B, C, D = prep.law
+    fly_batch(prep.dt, prep.spf, prep.n, prep.case.params.ny, PF, TERMS, tabi, tabf, ACT, ENG, sen, prg, prep.env, A, B, C, D,
+              X0, prep.u0, prep.eidx, prep.midx, prep.mtrim, prep.mwrap, R, NZ, GUST, WIND, CW, CF, LAG,
+              SW, SF, MON_IDX, MON_TRIM, MON_WRAP, MON_REF, NMON, K_FROM, GN, STATS, ROWS, STATUS)
+    out = []
+    for s, k in enumerate(ks):
+        results = []
+        for li, leg in enumerate(legs):
+            rows, status = int(ROWS[li, s]), int(STATUS[li, s])
+            results.append(LegResult(leg.name, rows, status, stop_reason(prep, rows, status, None),
+                                     STATS[li, s, :len(leg.monitor)].copy()))
+        out.append(sample_row(prep, k, xs[s], results))
+    return out
