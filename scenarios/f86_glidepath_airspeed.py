@@ -40,8 +40,10 @@ therefore measured against a flight with the same autopilot and no command.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -58,6 +60,7 @@ from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.units import DEG
 from flightsim.scenario.base import RunOptions, Scenario, ScenarioResult
+from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric
 from flightsim.scenarios._common import (
     Channel,
     StepCell,
@@ -84,6 +87,8 @@ G1_OMEGA_MAX = 5.0
 T_STEP = 1.0
 DURATION = 60.0
 DURATION_QUICK = 30.0
+#: a campaign flight, s (the quick form's: the responses have settled within it)
+CAMPAIGN_DURATION = 30.0
 #: pass-criterion steps: this fraction of the largest step the linear prediction keeps in limits
 LINEAR_RANGE_MARGIN = 0.5
 #: operational steps: ft/s and rad
@@ -311,6 +316,54 @@ class F86GlidepathAirspeed(Scenario):
             res.notes.append(f"quick form: {duration:g} s flights, printed design not flown")
         return res
 
+    # -- campaigns ----------------------------------------------------------------------
+    def campaign_case(self, options: RunOptions | None = None) -> CampaignCase:
+        """The design, and its linear-range steps sized on the nominal model, flown on each
+        dispersed aircraft with a flight with no command first (the baseline every response is
+        measured against, as in run()); the scenario's checked limits: interaction within 10 %
+        of the design's prediction, tracking within 2 % RMS of the nominal linear prediction, no
+        time at a control limit, every flight completed."""
+        params = build(load_aircraft("f86"))
+        tp = reference_trim(params)
+        design = bh_design(tp)
+        plant = flown_plant(tp)
+        ap = LinearAutopilot(design.controller(), rate_hz=RATE_HZ, method=METHOD, name="boksenbom-hood")
+        duration = CAMPAIGN_DURATION
+        pred = predicted_steps(design, duration)
+        legs = [CampaignLeg("no_command", {}, list(CHANNELS))]
+        amps, predicted = {}, {}
+        for ch in CHANNELS:
+            off = "glide_path" if ch == "airspeed" else "airspeed"
+            probe = self.fly(params, tp, ap, {ch: Step(OPERATIONAL[ch], T_STEP)}, duration, linear=plant)
+            amp, _ = linear_range_step(probe, ch, OPERATIONAL[ch])
+            f = self.fly(params, tp, ap, {ch: Step(amp, T_STEP)}, duration, linear=plant)
+            amps[ch] = amp
+            predicted[ch] = float(np.max(np.abs(pred[ch][off])))
+            legs.append(CampaignLeg(f"{ch}_step", {ch: Step(amp, T_STEP)}, list(CHANNELS), T_STEP,
+                                    {ch: f.linear_response(ch)}))
+        metrics = []
+        for ch in CHANNELS:
+            off = "glide_path" if ch == "airspeed" else "airspeed"
+            metrics += [
+                CampaignMetric(f"{ch}_step.interaction_ratio", "1", INTERACTION_RATIO_LIMIT,
+                               description=f"peak |{off}| over the {ch} step (minus the no-command "
+                                           "flight) over the design's predicted"),
+                CampaignMetric(f"{ch}_step.tracking_rms", "%", 100 * TRACKING_LIMIT,
+                               description=f"RMS of {ch} (minus the no-command flight) minus the nominal "
+                                           "linear prediction, over the step"),
+                CampaignMetric(f"{ch}_step.time_saturated", "s", 0.0,
+                               description="time the throttle or elevator was clipped at its travel or "
+                                           "moved at its rate limit")]
+        metrics.append(CampaignMetric("completed", "", None, kind="true",
+                                      description="the three flights flew their whole length"))
+        units = {"airspeed": "ft/s", "glide_path": "rad"}
+        return CampaignCase(self.name, params, tp, ap, 1.0 / RATE_HZ, duration, legs, metrics,
+                            functools.partial(campaign_metrics, amplitudes=amps, predicted=predicted),
+                            {}, Path(__file__).with_name("f86_glidepath_airspeed.dispersions.toml"), units,
+                            f"linear-range steps ({amps['airspeed']:.3g} ft/s, "
+                            f"{amps['glide_path'] / DEG:.3g} deg), {duration:g} s, against a flight with "
+                            "no command", baseline="no_command")
+
     def _flight_metrics(self, res: ScenarioResult, ch: str, f: Flight, base: Flight, amp: float,
                         pred: dict, radius: float, checked: bool) -> None:
         off = "glide_path" if ch == "airspeed" else "airspeed"
@@ -383,6 +436,20 @@ class F86GlidepathAirspeed(Scenario):
             res.pngs.append(str(step_matrix_png(path, chans, chans, cells, am,
                                                 f"F-86, Boksenbom-Hood autopilot, {key} steps",
                                                 {c: T_STEP for c in CHANNELS}, note)))
+
+
+def campaign_metrics(stats: dict, amplitudes: dict, predicted: dict) -> dict:
+    """The campaign metrics of one sample from its flights' statistics (see campaign_case; the
+    step legs' statistics are of the responses minus the no-command flight's)."""
+    v = {"completed": bool(all(stats[f"{leg}.completed"] for leg in ("no_command", *(f"{c}_step"
+                                                                                   for c in CHANNELS))))}
+    for ch in CHANNELS:
+        off = "glide_path" if ch == "airspeed" else "airspeed"
+        amp = abs(amplitudes[ch])
+        v[f"{ch}_step.interaction_ratio"] = stats[f"{ch}_step.{off}.peak"] / amp / predicted[ch]
+        v[f"{ch}_step.tracking_rms"] = 100 * stats[f"{ch}_step.{ch}.rms_ref"] / amp
+        v[f"{ch}_step.time_saturated"] = stats.get(f"{ch}_step.time_saturated", math.nan)
+    return v
 
 
 SCENARIO = F86GlidepathAirspeed()

@@ -55,7 +55,7 @@ from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.units import DEG
 from flightsim.scenario.base import RunOptions, Scenario, ScenarioError, ScenarioResult
-from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric
+from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric, CampaignRequirement
 from flightsim.scenarios._common import (
     StepCell,
     angle,
@@ -326,7 +326,13 @@ class X15LateralDecoupling(Scenario):
         return CampaignCase(self.name, params, tp, law.autopilot, dt, CAMPAIGN_DURATION, legs, metrics,
                             campaign_metrics, dict(SIGNALS),
                             Path(__file__).with_name("x15_lateral_decoupling.dispersions.toml"), units,
-                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s")
+                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s",
+                            [CampaignRequirement(
+                                "P(interaction <= 2 %) >= 0.95", 0.95,
+                                ["phi_step.interaction", "beta_step.interaction", "completed"],
+                                description="both steps' interaction within the limit, both flights flown"),
+                             CampaignRequirement("P(pass) >= 0.95", 0.95,
+                                                 description="every limit met (interaction and tracking)")])
 
     def _flight_metrics(self, res: ScenarioResult, key: str, ch: str, f: Flight, radius: float,
                         quick: bool) -> None:

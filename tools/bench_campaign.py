@@ -3,10 +3,14 @@
 ``python tools/bench_campaign.py [--json] [--samples N] [--scaling-samples M]``
 
 * ``steps_per_s_per_core``: one process flies N samples of the x15-lateral-decoupling campaign
-  with its default dispersions (each sample: the designed law at 200 Hz, dt 5 ms, two 30 s
-  flights, metrics computed as it flies), after a warm-up; everything a sample costs is counted
-  (drawing, applying the dispersions, noise tables, the compiled flights, the metrics).
-  ``kernel_steps_per_s`` counts the compiled flights alone.
+  with its default dispersions in batched chunks (:func:`flightsim.campaign.batch.fly_chunk`;
+  each sample: the designed law at 200 Hz, dt 5 ms, two 30 s flights, metrics computed as it
+  flies), after a warm-up, median of ``--repeats``; everything a sample costs is counted
+  (drawing, applying the dispersions, noise tables, the compiled call, the metrics).
+  ``kernel_steps_per_s`` counts the compiled call alone. The default file disperses the
+  computation delay continuously around one frame, so nearly every step holds the old output
+  for a fraction of it: two RK4 sub-steps. ``..._whole_frame_delay``: the same file with both
+  delays set to whole frames (one RK4 step per step).
 * ``jsbsim_steps_per_s``: JSBSim's stock X15 flown from Python at the same dt and rate, in the
   same run (tools/bench_closed_loop.py's ``jsbsim_rate``, the LQI law of that benchmark).
 * ``scaling_2_workers``: samples per second of ``flightsim.campaign.engine.run`` on a local
@@ -23,6 +27,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import statistics
 import sys
 import tempfile
 import time
@@ -41,33 +46,50 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--samples", type=int, default=40, help="samples flown in one process (default 40)")
+    ap.add_argument("--chunk", type=int, default=20, help="samples per batched call (default 20)")
+    ap.add_argument("--repeats", type=int, default=3, help="repeats of the one-process figure (median)")
     ap.add_argument("--scaling-samples", type=int, default=200,
                     help="samples per cluster run of the scaling measurement (default 200)")
     args = ap.parse_args(argv)
 
+    from flightsim.campaign import batch, engine
     from flightsim.campaign import dispersions as dp
-    from flightsim.campaign import engine
     from flightsim.campaign import sample as sp
     from flightsim.scenario.base import get
 
     case = get("x15-lateral-decoupling").campaign_case()
     disp = dp.load(case.default_dispersions, case)
     prep = sp.prepare(case)
-    sp.fly_sample(prep, disp, 0, 0)  # warm-up (compile or load the kernel)
     steps = prep.steps_per_sample
-    t = time.perf_counter()
-    kernel_s = 0.0
-    for k in range(args.samples):
-        x = disp.sample(0, k)
-        si = sp.apply(prep, disp, x)
-        t1 = time.perf_counter()
-        sp.fly_inputs(prep, si, 0, k)
-        kernel_s += time.perf_counter() - t1
-    total = time.perf_counter() - t
-    per_core = args.samples * steps / total
-    kernel_rate = args.samples * steps / kernel_s
-    # fly_inputs includes the noise and gust tables; the kernel rate alone:
-    si = sp.apply(prep, disp, disp.sample(0, 1))
+
+    def rate(d) -> tuple[float, float]:
+        """Median over repeats of (whole-chunk, kernel-only) steps/s of batched chunks."""
+        batch.fly_chunk(prep, d, 0, 0, 1)  # warm-up (compile or load the kernel)
+        whole, kern = [], []
+        for r in range(args.repeats):
+            timing = {}
+            t = time.perf_counter()
+            for a in range(0, args.samples, args.chunk):
+                batch.fly_chunk(prep, d, r, a, min(a + args.chunk, args.samples), timing)
+            whole.append(args.samples * steps / (time.perf_counter() - t))
+            kern.append(args.samples * steps / timing["kernel_s"])
+        return statistics.median(whole), statistics.median(kern)
+
+    per_core, kernel_rate = rate(disp)
+    with tempfile.TemporaryDirectory() as tmp:
+        # the same campaign with the delay a whole frame (one RK4 step per step, no hold inside it)
+        p = Path(tmp) / "whole-frame.toml"
+        text = Path(case.default_dispersions).read_text()
+        fixed = text.replace(
+            'distribution = "truncnormal"\nmean = 1.0\nstd = 0.5\nlow = 0.0\nhigh = 2.0\nunit = "frames"',
+            'distribution = "constant"\nvalue = 1.0\nunit = "frames"', 1).replace(
+            'target = "sensor.delay"\ndistribution = "uniform"\nlow = 0.0\nhigh = 1.0',
+            'target = "sensor.delay"\ndistribution = "constant"\nvalue = 0.0', 1)
+        if fixed.count('distribution = "constant"') != text.count('distribution = "constant"') + 2:
+            raise SystemExit(f"{case.default_dispersions}: its delays are no longer the ones this benchmark "
+                             "sets to whole frames; update tools/bench_campaign.py")
+        p.write_text(fixed)
+        whole_frame, whole_frame_kernel = rate(dp.load(p, case))
     js = _jsbsim_rate(prep.dt, 1.0 / case.autopilot.dt)
     rates = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -80,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         "steps_per_sample": steps, "samples": args.samples,
         "steps_per_s_per_core": per_core,
         "kernel_steps_per_s": kernel_rate,
+        "steps_per_s_per_core_whole_frame_delay": whole_frame,
+        "kernel_steps_per_s_whole_frame_delay": whole_frame_kernel,
         "jsbsim_steps_per_s": js,
         "ratio": per_core / js if js else None,
         "samples_per_s_1_worker": rates[1], "samples_per_s_2_workers": rates[2],
@@ -95,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{steps} steps per sample (two 30 s flights)")
     print(f"  one process, whole samples   {per_core:12,.0f} steps/s per core (target 2,000,000)")
     print(f"  the compiled flights alone   {kernel_rate:12,.0f} steps/s")
+    print(f"  delays in whole frames       {whole_frame:12,.0f} steps/s per core "
+          f"({whole_frame_kernel:,.0f} compiled flights alone)")
     if js:
         print(f"  JSBSim stock X15 (Python)    {js:12,.0f} steps/s; ratio {res['ratio']:.1f} (target 50)")
     print(f"  local cluster: {rates[1]:.1f} samples/s on 1 worker, {rates[2]:.1f} on 2: "

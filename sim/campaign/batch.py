@@ -10,6 +10,9 @@ squares, final values) are computed as it flies, nothing per step is kept, and a
 same bits as its sample flown alone by :func:`flightsim.campaign.sample.fly_sample` (the same
 kernel on the same inputs; ``tests/test_campaign.py`` checks it).
 
+A case whose legs are measured against a baseline flight (the F-86's descent) flies its samples
+one by one with logging instead (the statistics of a difference of two flights need both).
+
 What stays in Python per sample is what numba cannot reproduce bit for bit with NumPy's
 generators: drawing the parameters and the noise and gust tables from ``default_rng([S, k,
 ...])``, and turning the statistics into the scenario's metrics (its ``evaluate``).
@@ -17,10 +20,20 @@ generators: drawing the parameters and the noise and gust tables from ``default_
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from flightsim.campaign import turbulence as tb
 from flightsim.campaign.kernel import N_STATS, fly_leg
-from flightsim.campaign.sample import LegResult, Prepared, apply, sample_row, split_delay, stop_reason
+from flightsim.campaign.sample import (
+    LegResult,
+    Prepared,
+    apply,
+    fly_sample,
+    sample_row,
+    split_delay,
+    stop_reason,
+)
 from flightsim.jit import numba
 
 
@@ -53,8 +66,20 @@ def fly_batch(dt, spf, n, ny, PF, TERMS, tabi, tabf, ACT, ENG, sen, prg, env, LA
             STATUS[l, s] = status
 
 
-def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int) -> list[dict]:
-    """The rows of ``samples.parquet`` for samples ``first .. last-1`` (one :func:`fly_batch` call)."""
+def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
+              timing: dict | None = None) -> list[dict]:
+    """The rows of ``samples.parquet`` for samples ``first .. last-1`` (one :func:`fly_batch` call);
+    ``timing["kernel_s"]`` (when given) accumulates the seconds of that call.
+
+    A case measured against a baseline leg (:attr:`Prepared.baseline`) needs every leg's rows:
+    its samples are flown one by one with logging (:func:`~flightsim.campaign.sample.fly_sample`).
+    """
+    if prep.baseline is not None:
+        t0 = time.perf_counter()
+        rows = [fly_sample(prep, disp, seed, k)[0] for k in range(first, last)]
+        if timing is not None:
+            timing["kernel_s"] = timing.get("kernel_s", 0.0) + time.perf_counter() - t0
+        return rows
     ks = list(range(first, last))
     ns = len(ks)
     legs = prep.legs
@@ -113,9 +138,13 @@ def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int) -> list[di
     ROWS = np.zeros((nl, ns), dtype=np.int64)
     STATUS = np.zeros((nl, ns), dtype=np.int64)
     A, B, C, D = prep.law
-    fly_batch(prep.dt, prep.spf, prep.n, prep.case.params.ny, PF, TERMS, tabi, tabf, ACT, ENG, sen, prg, prep.env, A, B, C, D,
-              X0, prep.u0, prep.eidx, prep.midx, prep.mtrim, prep.mwrap, R, NZ, GUST, WIND, CW, CF, LAG,
-              SW, SF, MON_IDX, MON_TRIM, MON_WRAP, MON_REF, NMON, K_FROM, GN, STATS, ROWS, STATUS)
+    t0 = time.perf_counter()
+    fly_batch(prep.dt, prep.spf, prep.n, prep.case.params.ny, PF, TERMS, tabi, tabf, ACT, ENG, sen, prg,
+              prep.env, A, B, C, D, X0, prep.u0, prep.eidx, prep.midx, prep.mtrim, prep.mwrap, R, NZ, GUST,
+              WIND, CW, CF, LAG, SW, SF, MON_IDX, MON_TRIM, MON_WRAP, MON_REF, NMON, K_FROM,
+              GN, STATS, ROWS, STATUS)
+    if timing is not None:
+        timing["kernel_s"] = timing.get("kernel_s", 0.0) + time.perf_counter() - t0
     out = []
     for s, k in enumerate(ks):
         results = []

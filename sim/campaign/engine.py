@@ -106,8 +106,12 @@ def chunk_path(out: Path, first: int) -> Path:
 
 def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *, workers: int = 2,
         scheduler: str | None = None, resume: bool = False, chunk: int = CHUNK_DEFAULT,
-        progress: bool | None = None) -> CampaignRun:
-    """Fly ``n`` samples on Dask into ``out`` (see the module docstring)."""
+        progress: bool | None = None, on_chunk=None) -> CampaignRun:
+    """Fly ``n`` samples on Dask into ``out`` (see the module docstring).
+
+    ``on_chunk(samples done, n)`` is called after each chunk is written. A
+    :class:`KeyboardInterrupt` (Ctrl-C) leaves the finished chunks in ``out/chunks`` and carries
+    ``chunks_kept`` and ``chunks_total``; ``resume=True`` completes the campaign."""
     from dask.distributed import Client, LocalCluster, as_completed
 
     out = Path(out)
@@ -180,6 +184,8 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
                     writer.write_table(table)
                     n_done += table.num_rows
                     n_pass += int(np.sum(table.column("passed").to_numpy(zero_copy_only=False)))
+                    if on_chunk is not None:
+                        on_chunk(n_done, n)
                     if show:
                         el = time.perf_counter() - t_start
                         flown = n_done - sum(min(a2 + chunk, n) - a2 for a2 in done)
@@ -197,6 +203,10 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
         else:
             n_workers = 0
             fly_wall = 0.0
+    except KeyboardInterrupt as exc:
+        exc.chunks_kept = sum(chunk_path(out, a).exists() for a, _ in bounds)
+        exc.chunks_total = len(bounds)
+        raise
     finally:
         writer.close()
     tmp_table.replace(table_path)

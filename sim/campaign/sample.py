@@ -18,6 +18,7 @@ import numpy as np
 from flightsim.campaign import turbulence as tb
 from flightsim.campaign.dispersions import Dispersions
 from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, fly_leg
+from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.flight import (
     _signal_values,
     _stop_reason,
@@ -68,6 +69,7 @@ class Prepared:
     state_names: list
     controls: list
     engines: list
+    baseline: int | None = None  # the leg whose monitored signals the others' are measured against
 
     @property
     def steps_per_sample(self) -> int:
@@ -120,7 +122,9 @@ def prepare(case) -> Prepared:
                     law=(law.A, law.B, law.C, law.D), x0=x0, u0=u0, eidx=su.eidx, midx=su.midx,
                     mtrim=su.mtrim, mwrap=su.mwrap, legs=legs, dt=dt, spf=spf, n=su.n, period=ap.dt,
                     V_trim=float(y0[dyn.Y_V]), term_slot=slot, state_names=list(params.state_names),
-                    controls=list(ac.controls), engines=[e.name for e in ac.engines])
+                    controls=list(ac.controls), engines=[e.name for e in ac.engines],
+                    baseline=(None if case.baseline is None else
+                              [leg.name for leg in case.legs].index(case.baseline)))
 
 
 @dataclass
@@ -253,6 +257,7 @@ class LegResult:
     reason: str
     stats: np.ndarray
     log: tuple | None = None
+    time_saturated: float | None = None  # s, legs measured against a baseline (from the log)
 
 
 def split_delay(v: float) -> tuple[int, float]:
@@ -263,7 +268,10 @@ def split_delay(v: float) -> tuple[int, float]:
 
 
 def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = False) -> list[LegResult]:
-    """Fly every leg of a dispersed sample."""
+    """Fly every leg of a dispersed sample (a case with a baseline leg: every leg logged, and the
+    others' statistics measured against the baseline's flight, :func:`against_baseline`)."""
+    keep = log
+    log = log or prep.baseline is not None
     out = []
     A, B, C, D = prep.law
     nx, ny, nu = prep.case.params.nx, prep.case.params.ny, prep.case.params.nu
@@ -291,7 +299,66 @@ def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = 
         reason = stop_reason(prep, rows, status, Y[rows - 1] if log else None)
         out.append(LegResult(leg.name, rows, status, reason, stats,
                              (X[:rows], Y[:rows], U[:rows], NZ) if log else None))
+    if prep.baseline is not None:
+        against_baseline(prep, si, out)
+        if not keep:
+            for r in out:
+                r.log = None
     return out
+
+
+def _series(prep: Prepared, leg: PreparedLeg, r: LegResult) -> np.ndarray:
+    """The monitored perturbations of a logged leg at the start of each step flown (the rows the
+    kernel's statistics see), ``(steps, monitored)``."""
+    X, Y = r.log[0][:r.rows - 1], r.log[1][:r.rows - 1]
+    ny, nx = Y.shape[1], X.shape[1]
+    ca, sa = np.cos(Y[:, dyn.Y_ALPHA]), np.sin(Y[:, dyn.Y_ALPHA])
+    out = np.empty((X.shape[0], len(leg.monitor)))
+    for j, i in enumerate(leg.mon_idx):
+        if i < ny:
+            v = Y[:, i]
+        elif i < ny + nx:
+            v = X[:, i - ny]
+        elif i == ny + nx:
+            v = Y[:, dyn.Y_P] * ca + Y[:, dyn.Y_R] * sa
+        else:
+            v = Y[:, dyn.Y_R] * ca - Y[:, dyn.Y_P] * sa
+        v = v - leg.mon_trim[j]
+        out[:, j] = (v + np.pi) % (2.0 * np.pi) - np.pi if leg.mon_wrap[j] else v
+    return out
+
+
+def against_baseline(prep: Prepared, si: SampleInputs, results: list[LegResult]) -> None:
+    """Replace each non-baseline leg's statistics by those of its monitored signals minus the
+    baseline leg's (the same sample's aircraft flown with no command, step by step): peak |.|
+    from ``t_from``, sum of squares against the reference, final value (peak_unwrapped = peak);
+    and set its ``time_saturated`` (s: an effector clipped at its travel or at its rate limit,
+    :func:`flightsim.closedloop.metrics.effector_usage` on the sample's own limits). NaN when
+    either flight stopped early."""
+    b = prep.baseline
+    base = results[b]
+    vb = _series(prep, prep.legs[b], base) if base.status == 0 else None
+    act = si.arrays[4]
+    effectors = prep.case.autopilot.effectors
+    for li, (leg, r) in enumerate(zip(prep.legs, results, strict=True)):
+        if li == b:
+            continue
+        if r.status != 0 or vb is None:
+            r.stats[:] = np.nan
+            continue
+        d = _series(prep, leg, r) - vb[:, [prep.legs[b].monitor.index(m) for m in leg.monitor]]
+        a = np.abs(d[leg.k_from:])
+        r.stats[:, ST_PEAK] = a.max(axis=0) if a.size else 0.0
+        r.stats[:, ST_UPEAK] = r.stats[:, ST_PEAK]
+        r.stats[:, ST_SUMSQ] = np.sum((d - leg.mon_ref[:d.shape[0]]) ** 2, axis=0)
+        r.stats[:, ST_FINAL] = d[-1]
+        t = prep.dt * np.arange(r.rows)
+        sat = 0.0
+        for e, ci in zip(effectors, prep.eidx, strict=True):
+            rate = act[ci, dyn.A_RATE] if act[ci, dyn.A_TYPE] != 0 else math.inf
+            sat += mt.effector_usage(t, r.log[1][:, dyn.NY_BASE + ci], r.log[2][:, ci], act[ci, dyn.A_MIN],
+                                     act[ci, dyn.A_MAX], rate, name=e).time_saturated_s
+        r.time_saturated = sat
 
 
 def leg_stats(prep: Prepared, results: list[LegResult]) -> dict:
@@ -307,6 +374,8 @@ def leg_stats(prep: Prepared, results: list[LegResult]) -> dict:
                                                else math.nan)
             s[f"{leg.name}.{name}.final"] = float(r.stats[j, ST_FINAL]) if ok else math.nan
             s[f"{leg.name}.{name}.peak_unwrapped"] = float(r.stats[j, ST_UPEAK]) if ok else math.nan
+        if r.time_saturated is not None:
+            s[f"{leg.name}.time_saturated"] = r.time_saturated
     return s
 
 

@@ -70,6 +70,13 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
                        resume=args.resume, chunk=args.chunk)
     except engine.CampaignError as exc:
         raise CliError(str(exc)) from None
+    except KeyboardInterrupt as exc:  # the finished chunks stay; one line says how to complete them
+        kept = getattr(exc, "chunks_kept", None)
+        if kept is None:
+            raise
+        print(f"flightsim: interrupted; {kept} of {exc.chunks_total} chunks kept in {out / 'chunks'}; "
+              "the same command with --resume completes the campaign", file=sys.stderr)
+        return 130
     summary = report.analyse(r.table, case, disp)
     summary.update({"seed": args.seed, "dispersions": str(disp.path), "wall_s": r.wall_s,
                     "workers": r.workers, "scheduler": r.scheduler, "chunks_flown": r.chunks_flown,
@@ -96,6 +103,54 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
         if "recording_error" in summary:
             print(f"recording not written: {summary['recording_error']}", file=sys.stderr)
     return 0 if summary["passed"] == summary["n"] else 1
+
+
+def validate_campaigns(args: argparse.Namespace) -> int:
+    """``flightsim validate --campaign [NAMES] [-n N] ...``: each scenario's robustness
+    requirements judged on an N-sample campaign with its default dispersions; a table, JSON and
+    JUnit (a test case per requirement). Exit 0 when none failed, 1 when one did."""
+    # lazy: numba, dask, pyarrow
+    from flightsim.campaign import engine
+    from flightsim.campaign import requirements as rq
+    from flightsim.campaign.sample import prepare
+    from flightsim.scenario import base as sc
+
+    if args.n < 1:
+        raise CliError(f"-n: expected a positive number of samples, got {args.n}")
+    if args.names:
+        names = [sc.get(n).name for n in args.names]
+    else:
+        names = [s.name for s in sc.discover().values() if getattr(s, "campaign_case", None) is not None]
+    base = Path(args.out or "runs/validate-campaign")
+    by_scenario, errors, times, data = {}, {}, {}, {}
+    for name in names:
+        case = _case(name)
+        disp = _load(case, None)
+        prep = prepare(case)
+        try:
+            r = engine.run(prep, disp, args.n, args.seed, base / name, workers=args.workers,
+                           scheduler=args.scheduler)
+        except (engine.CampaignError, OSError) as exc:
+            errors[name] = f"{type(exc).__name__}: {exc}"
+            continue
+        times[name] = r.wall_s
+        by_scenario[name] = rq.check(r.table, case)
+        data[name] = {"n": args.n, "seed": args.seed, "dispersions": str(disp.path), "table": str(r.table),
+                      "wall_s": r.wall_s, "requirements": [x.to_dict() for x in by_scenario[name]]}
+    results = [x for rs in by_scenario.values() for x in rs]
+    failed = bool(errors) or any(x.verdict == "fail" for x in results)
+    to_stdout_json = args.json == "-"
+    text = rq.table_text(results) + "".join(f"\n{n}  ERROR  {e}" for n, e in errors.items())
+    print(text, file=sys.stderr if to_stdout_json else sys.stdout)
+    if args.json is not None:
+        s = json.dumps({"passed": not failed, "campaigns": data, "errors": errors}, indent=2)
+        if to_stdout_json:
+            print(s)
+        else:
+            Path(args.json).write_text(s + "\n")
+    if args.junit:
+        Path(args.junit).write_text(rq.junit_xml(by_scenario, errors, times))
+    return 1 if failed else 0
 
 
 def record_worst(prep, disp, seed: int, summary: dict, out: Path, m: int) -> list[str]:

@@ -11,7 +11,9 @@ after its name. Without a name it lists the scenarios.
 ``validate`` runs scenarios headless (no recording, no viewer), prints every
 metrics table and a verdict per scenario, writes JUnit XML (``--junit
 FILE``) and JSON (``--json`` to stdout, ``--json FILE`` to a file), and exits
-non-zero when any scenario failed. Long work shows progress on a terminal and
+non-zero when any scenario failed. ``validate --campaign [NAMES] [-n N]`` judges each scenario's
+robustness requirements on an N-sample campaign instead (:mod:`flightsim.campaign.requirements`;
+JUnit: a test case per requirement). Long work shows progress on a terminal and
 stays quiet otherwise (not a TTY, or ``CI=true``).
 """
 
@@ -69,6 +71,11 @@ def _cmd_fly(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    if args.campaign:  # robustness requirements on campaigns
+        # lazy: the campaign package (numba, dask, pyarrow) only for this form
+        from flightsim.cli import campaign
+
+        return campaign.validate_campaigns(args)
     progress = sc.Progress()
     results = sc.validate(args.names or None, quick=args.quick, progress=progress,
                           png_dir=Path(args.png) if args.png else None)
@@ -114,4 +121,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="write JUnit XML to FILE")
     v.add_argument("--png", metavar="DIR", type=output_folder,
                    help="write each scenario's PNGs under DIR/<name>")
+    c = v.add_argument_group("robustness campaigns (--campaign)")
+    c.add_argument("--campaign", action="store_true",
+                   help="judge each scenario's robustness requirements (e.g. P(interaction <= 2 %%) >= 0.95 "
+                        "on the lower Clopper-Pearson bound) on an N-sample campaign with its default "
+                        "dispersions, instead of its nominal flights")
+    c.add_argument("-n", type=int, default=100, help="samples per campaign (default 100: a CI size)")
+    c.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    c.add_argument("--workers", type=int, default=2, help="local cluster processes (default 2)")
+    c.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:PORT")
+    c.add_argument("--out", metavar="DIR", type=output_folder,
+                   help="campaign folders under DIR/<name> (default runs/validate-campaign)")
     v.set_defaults(func=_cmd_validate)

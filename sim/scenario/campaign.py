@@ -28,7 +28,8 @@ class CampaignLeg:
     monitor : list of str
         Signals (the law's names, mapped by the case's ``signals``) whose statistics the
         flight computes as it flies: ``peak`` (largest |perturbation| from ``t_from``),
-        ``rms_ref`` (RMS of perturbation minus ``reference`` over the flight), ``final``.
+        ``rms_ref`` (RMS of perturbation minus ``reference`` over the flight), ``final``
+        (perturbations from the trim, or from the case's ``baseline`` leg).
     t_from : float
         s.
     reference : dict of str to numpy.ndarray, optional
@@ -50,6 +51,24 @@ class CampaignMetric:
     unit: str = ""
     limit: float | None = None
     kind: str = "max"
+    description: str = ""
+
+
+@dataclass
+class CampaignRequirement:
+    """A robustness requirement: P(event) >= ``probability``, judged on the lower end of the
+    two-sided ``confidence`` Clopper-Pearson interval of the campaign's estimate.
+
+    The event of a sample is ``metrics`` all within their limits (a ``max`` metric: finite and at
+    most its limit, or ``limit`` when given, for a single metric; a ``true`` metric: true);
+    ``metrics`` None: the sample passed (every limit met).
+    """
+
+    name: str
+    probability: float
+    metrics: list[str] | None = None
+    limit: float | None = None
+    confidence: float = 0.95
     description: str = ""
 
 
@@ -80,6 +99,14 @@ class CampaignCase:
     measurement_units : dict
         Unit of each measurement (for sensor dispersions).
     label : str
+    baseline : str or None
+        A leg (flown with no command) whose monitored signals every other leg's are measured
+        against, step by step, on the same dispersed aircraft (a trim that is not an
+        equilibrium, e.g. a descent through thickening air); those legs also get
+        ``<leg>.time_saturated`` (s). None: perturbations from the trim.
+    requirements : list of CampaignRequirement
+        What ``flightsim validate --campaign`` checks; empty: one, every limit met with
+        probability 0.95 (:meth:`robustness_requirements`).
     """
 
     scenario: str
@@ -95,6 +122,15 @@ class CampaignCase:
     default_dispersions: Path | None = None
     measurement_units: dict = field(default_factory=dict)
     label: str = ""
+    requirements: list[CampaignRequirement] = field(default_factory=list)
+    baseline: str | None = None
+
+    def robustness_requirements(self) -> list[CampaignRequirement]:
+        """The requirements ``validate --campaign`` checks (the stated ones, or the default)."""
+        if self.requirements:
+            return list(self.requirements)
+        return [CampaignRequirement("P(pass) >= 0.95", 0.95,
+                                    description="a sample meets every limit of the scenario")]
 
     def judge(self, values: dict) -> tuple[bool, float]:
         """``(passed, margin)``: every limit met; the smallest normalised margin
