@@ -244,3 +244,19 @@ def test_command_line_bad_dispersion_file_exits_2_with_one_line(tmp_path):
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and str(p) in lines[0] and "aero.Cl.nope" in lines[0], r.stderr
+
+
+@pytest.mark.slow  # a sample's two legs recorded, then one re-flown by flightsim replay: ~1 min
+def test_a_worst_flight_recording_replays_bit_for_bit(tmp_path, case, prep):
+    from flightsim.campaign.flights import write_flights
+
+    d = _disp(tmp_path, case, _delay(1.5))
+    files = write_flights(prep, d, 3, [1], tmp_path)
+    assert [f.split("/")[-1] for f in files] == ["sample-1-phi_step.rrd", "sample-1-beta_step.rrd"]
+    r = _cli("replay", files[1])
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "bit-for-bit" in r.stdout
+    # the dispersion file changed since: the re-flight says so, in one line, and exits 2
+    (tmp_path / "d.toml").write_text(HEAD + _delay(0.5))
+    r = _cli("replay", files[1])
+    assert r.returncode == 2 and "has changed since the recording" in r.stderr, r.stderr

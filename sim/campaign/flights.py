@@ -5,10 +5,17 @@ row: the statistics are computed alike whether rows are logged or not), and each
 ``Flight`` (nonlinear log, held commands; the controller's outputs and measurements are not
 logged by the campaign kernel and are left at zero) written through the scenario recording
 path (:func:`flightsim.scenario.recording.recording_job`).
+
+The recordings name the re-flyer ``campaign`` (:func:`refly_campaign`, registered with
+:mod:`flightsim.recording.reflyers`): ``flightsim replay FILE.rrd`` re-flies the sample from the
+recorded scenario name (a shipped scenario only), dispersion file (checked against its recorded
+SHA-256), seed, sample and leg, and compares it bit for bit.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +23,8 @@ from flightsim.campaign.sample import Prepared, fly_sample
 from flightsim.closedloop.flight import STATUS, Flight, _held, _signal_values, setup_flight
 from flightsim.core.params import evaluate
 from flightsim.core.simulate import FlightLog
+from flightsim.recording.recorder import RecordingError as ReplayError
+from flightsim.recording.reflyers import register_reflyer
 from flightsim.scenario import recording as sr
 from flightsim.scenario.base import RecordedFlight
 
@@ -48,20 +57,70 @@ def sample_flights(prep: Prepared, disp, seed: int, k: int) -> list[tuple[str, F
     return out
 
 
+def _job(prep: Prepared, disp, seed: int, k: int, leg: str, f: Flight):
+    units = prep.case.measurement_units
+    rf = RecordedFlight(f"campaign sample {k}: {leg}", f,
+                        {c: units.get(c, "rad") for c in prep.case.autopilot.commands})
+    sha = hashlib.sha256(Path(disp.path).read_bytes()).hexdigest()
+    args = {"scenario": prep.case.scenario, "dispersions": str(Path(disp.path).resolve()),
+            "dispersions_sha256": sha, "seed": int(seed), "sample": int(k), "leg": leg}
+    return sr.recording_job(rf, prep.case.scenario,
+                            {"scenario": prep.case.scenario, "campaign_seed": int(seed),
+                             "campaign_sample": int(k), "dispersions": str(disp.path),
+                             "command": f"flightsim fly {prep.case.scenario} --seed {seed} --sample {k}",
+                             "replay_entry": "campaign", "args": json.dumps(args)})
+
+
 def write_flights(prep: Prepared, disp, seed: int, samples: list[int], out: Path) -> list[str]:
     """One ``.rrd`` per leg of each sample: ``out/sample-K-LEG.rrd``; returns the paths."""
     files = []
     for k in samples:
         for leg, f in sample_flights(prep, disp, seed, k):
-            units = prep.case.measurement_units
-            rf = RecordedFlight(f"campaign sample {k}: {leg}", f,
-                                {c: units.get(c, "rad") for c in prep.case.autopilot.commands})
-            job = sr.recording_job(rf, prep.case.scenario,
-                                   {"scenario": prep.case.scenario, "campaign_seed": int(seed),
-                                    "campaign_sample": int(k), "dispersions": str(disp.path),
-                                    "command": f"flightsim fly {prep.case.scenario} --seed {seed} "
-                                               f"--sample {k}"})
             p = Path(out) / f"sample-{k}-{leg}.rrd"
-            sr._write(job, p)
+            sr._write(_job(prep, disp, seed, k, leg, f), p)
             files.append(str(p))
     return files
+
+
+def refly_campaign(props: dict, out: Path, allow_scripts=frozenset()) -> None:
+    """Re-fly a recorded campaign sample's leg into ``out`` (the ``campaign`` re-flyer). Runs no
+    code the recording names: a shipped scenario by name, a dispersion file (data) whose SHA-256
+    must be the recorded one."""
+    # lazy: the scenario registry imports every shipped scenario's module on discovery
+    from flightsim.campaign import dispersions as dp
+    from flightsim.campaign.sample import prepare
+    from flightsim.scenario import base as sc
+
+    a = sr._recorded_args(props)
+    name, path = a.get("scenario"), a.get("dispersions")
+    if not isinstance(name, str) or name.endswith(".py") or "/" in name or "\\" in name:
+        raise ReplayError(f"re-flying a campaign sample: expected a shipped scenario's name, found {name!r}")
+    for key, typ in (("dispersions", str), ("dispersions_sha256", str), ("seed", int), ("sample", int),
+                     ("leg", str)):
+        if not isinstance(a.get(key), typ):
+            raise ReplayError(f"property args: expected {typ.__name__} under {key!r}, found "
+                              f"{type(a.get(key)).__name__}")
+    try:
+        scenario = sc.get(name)
+    except sc.ScenarioError as exc:
+        raise ReplayError(f"re-flying campaign sample of {name!r}: {exc}") from None
+    p = Path(path)
+    if not p.is_file():
+        raise ReplayError(f"re-flying campaign sample: the dispersion file {path} is not there")
+    if hashlib.sha256(p.read_bytes()).hexdigest() != a["dispersions_sha256"]:
+        raise ReplayError(f"re-flying campaign sample: {path} has changed since the recording "
+                          "(its SHA-256 differs)")
+    case = scenario.campaign_case(None)
+    try:
+        disp = dp.load(p, case)
+    except dp.DispersionError as exc:
+        raise ReplayError(str(exc)) from None
+    prep = prepare(case)
+    flights = dict(sample_flights(prep, disp, a["seed"], a["sample"]))
+    if a["leg"] not in flights:
+        raise ReplayError(f"re-flying campaign sample: {name} has no leg {a['leg']!r}; expected one of "
+                          f"{', '.join(flights)}")
+    sr._write(_job(prep, disp, a["seed"], a["sample"], a["leg"], flights[a["leg"]]), Path(out))
+
+
+register_reflyer("campaign", refly_campaign)

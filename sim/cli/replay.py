@@ -63,6 +63,7 @@ def _cmd_replay(args) -> int:
 
 def _replay(args) -> int:
     # lazy: numba; the producers that register the re-flyers a recording may name
+    from flightsim.campaign import flights  # noqa: F401
     from flightsim.cli import simulate  # noqa: F401
     from flightsim.recording import replay_inputs  # noqa: F401
     from flightsim.recording.replay import replay

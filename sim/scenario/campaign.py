@@ -134,7 +134,8 @@ class CampaignCase:
 
     def judge(self, values: dict) -> tuple[bool, float]:
         """``(passed, margin)``: every limit met; the smallest normalised margin
-        ``(limit - value) / limit`` over the ``max`` metrics (-1 for a failed ``true`` metric or a
+        ``(limit - value) / |limit|`` over the ``max`` metrics (``limit - value`` for a zero
+        limit; -1 for a failed ``true`` metric or a
         non-finite value)."""
         ok = True
         margin = np.inf
@@ -153,5 +154,5 @@ class CampaignCase:
                 margin = min(margin, -1.0)
                 continue
             ok &= bool(v <= m.limit)
-            margin = min(margin, (m.limit - v) / abs(m.limit))
+            margin = min(margin, (m.limit - v) / (abs(m.limit) or 1.0))
         return bool(ok), float(margin if np.isfinite(margin) else 1.0)
