@@ -260,3 +260,34 @@ def test_a_worst_flight_recording_replays_bit_for_bit(tmp_path, case, prep):
     (tmp_path / "d.toml").write_text(HEAD + _delay(0.5))
     r = _cli("replay", files[1])
     assert r.returncode == 2 and "has changed since the recording" in r.stderr, r.stderr
+
+
+@pytest.mark.slow  # the F-86 design, its nominal flights and the scenario's quick run: ~1 min
+def test_f86_undispersed_sample_gives_the_scenarios_own_metrics(tmp_path):
+    """The F-86 campaign measures each step against the same sample's no-command flight; with
+    nothing dispersed, its metrics are the scenario's (flight.fly, metrics.response against the
+    baseline flight) for the same 30 s steps: the interaction to the last digits, the tracking
+    RMS to 1e-4 (the runner's RMS counts the final row, the campaign's the steps flown)."""
+    from flightsim.scenario.base import RunOptions, get
+
+    sc = get("f86-glidepath-airspeed")
+    case = sc.campaign_case()
+    prep = sp.prepare(case)
+    p = tmp_path / "none.toml"
+    p.write_text('format = "flightsim-dispersions-1"\nscenario = "f86-glidepath-airspeed"\n')
+    row, _ = sp.fly_sample(prep, dp.load(p, case), 0, 0)
+    res = sc.execute(RunOptions(quick=True))  # the quick form flies 30 s, as the campaign does
+    assert res.error is None
+    for ch in ("airspeed", "glide_path"):
+        assert row[f"{ch}_step.interaction_ratio"] == pytest.approx(
+            res.metric(f"{ch}_step.interaction_ratio").value, rel=1e-9)
+        assert row[f"{ch}_step.tracking_rms"] == pytest.approx(res.metric(f"{ch}_step.tracking_rms").value,
+                                                               rel=1e-4)
+        assert row[f"{ch}_step.time_saturated"] == res.metric(f"{ch}_step.time_saturated").value == 0.0
+    assert row["passed"]
+    # the J47's lag 50 % longer than the design assumed: the responses leave their limits
+    slow = tmp_path / "slow.toml"
+    slow.write_text(p.read_text() + '[[dispersion]]\ntarget = "engine.J47.time_constant"\n'
+                    'distribution = "constant"\nmode = "relative"\nvalue = 0.5\nassumed = "test"\n')
+    row, _ = sp.fly_sample(prep, dp.load(slow, case), 0, 0)
+    assert not row["passed"]
