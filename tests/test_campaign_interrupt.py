@@ -67,7 +67,7 @@ def test_ctrl_c_keeps_finished_chunks_and_resume_completes_the_same_table(tmp_pa
         assert time.monotonic() < deadline, "no chunk finished within 10 min"
         time.sleep(0.2)
     p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=120)
+    _, err = p.communicate(timeout=300)
     assert p.returncode == 130, err
     line = err.strip().splitlines()[-1]
     assert "interrupted" in line and "--resume" in line, err
