@@ -19,12 +19,14 @@ import json
 from pathlib import Path
 
 import numpy as np
-from flightsim.campaign.sample import Prepared, fly_sample
+from flightsim.campaign import dispersions as dp
+from flightsim.campaign.sample import Prepared, fly_sample, prepare
 from flightsim.closedloop.flight import STATUS, Flight, _held, _signal_values, setup_flight
 from flightsim.core.params import evaluate
 from flightsim.core.simulate import FlightLog
 from flightsim.recording.recorder import RecordingError as ReplayError
 from flightsim.recording.reflyers import register_reflyer
+from flightsim.scenario import base as sc
 from flightsim.scenario import recording as sr
 from flightsim.scenario.base import RecordedFlight
 
@@ -86,11 +88,6 @@ def refly_campaign(props: dict, out: Path, allow_scripts=frozenset()) -> None:
     """Re-fly a recorded campaign sample's leg into ``out`` (the ``campaign`` re-flyer). Runs no
     code the recording names: a shipped scenario by name, a dispersion file (data) whose SHA-256
     must be the recorded one."""
-    # lazy: the scenario registry imports every shipped scenario's module on discovery
-    from flightsim.campaign import dispersions as dp
-    from flightsim.campaign.sample import prepare
-    from flightsim.scenario import base as sc
-
     a = sr._recorded_args(props)
     name, path = a.get("scenario"), a.get("dispersions")
     if not isinstance(name, str) or name.endswith(".py") or "/" in name or "\\" in name:
