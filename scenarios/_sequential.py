@@ -22,14 +22,15 @@ from flightsim.analysis.linearize import linearize
 from flightsim.analysis.trim import TrimPoint, trim
 from flightsim.autopilots import sequential as sq
 from flightsim.autopilots.base import LinearAutopilot
-from flightsim.autopilots.coupling import PseudoControl
+from flightsim.autopilots.pseudo_controls import PseudoControl
 from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.flight import Flight
 from flightsim.closedloop.profiles import Doublet
 from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
-from flightsim.scenario.base import RunOptions, Scenario, ScenarioResult
+from flightsim.scenario.base import RunOptions, Scenario
 from flightsim.scenario.campaign import CampaignCase, CampaignLeg, CampaignMetric
+from flightsim.scenario.results import ScenarioResult
 from flightsim.scenarios._common import (
     DEG,
     Channel,

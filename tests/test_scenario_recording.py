@@ -12,7 +12,8 @@ import time
 import numpy as np
 import pytest
 from flightsim.recording.replay import open_recordings
-from flightsim.scenario.base import RunOptions, Scenario, get
+from flightsim.scenario.base import RunOptions, Scenario
+from flightsim.scenario.discovery import get
 from flightsim.scenario.recording import (
     RecordingError,
     RecordingProcess,
@@ -307,7 +308,8 @@ def test_the_recording_outlives_a_parent_that_dies(tmp_path):
     script.write_text(
         "import os, sys\n"
         "from pathlib import Path\n"
-        "from flightsim.scenario.base import RunOptions, get\n"
+        "from flightsim.scenario.base import RunOptions\n"
+        "from flightsim.scenario.discovery import get\n"
         "from flightsim.scenario.recording import RecordingProcess, RunRecording, _child_open\n"
         "res = get('f86-glidepath-airspeed').execute(RunOptions(quick=True))\n"
         "p = RecordingProcess()\n"
@@ -363,3 +365,16 @@ def test_a_recording_that_cannot_be_written_is_not_a_success(f86_quick, tmp_path
     assert "records: PASSED" in out  # the metrics and verdict still print
     assert err.strip().splitlines() == ["flightsim: error: recording not written: RecordingError: "
                                         "no space left on device"]
+
+
+def test_one_recording_error_for_the_recorder_the_process_and_replay():
+    """Issue 15 item 6: one RecordingError, defined once, raised by the recording process, the
+    recorder and replay alike (a ValueError: a recording that cannot be written or read)."""
+    import flightsim.recording as package
+    from flightsim.recording import process, recorder, replay, streaming
+
+    for mod in (process, recorder, replay, streaming):
+        assert mod.RecordingError is package.RecordingError
+    assert RecordingError is package.RecordingError and issubclass(RecordingError, ValueError)
+    with RecordingProcess() as p, pytest.raises(package.RecordingError, match="ZeroDivisionError"):
+        p.call(divmod, 1, 0)

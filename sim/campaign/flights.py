@@ -26,9 +26,9 @@ from flightsim.core.params import evaluate
 from flightsim.core.simulate import FlightLog
 from flightsim.recording.recorder import RecordingError as ReplayError
 from flightsim.recording.reflyers import register_reflyer
-from flightsim.scenario import base as sc
+from flightsim.scenario import discovery as sc
 from flightsim.scenario import recording as sr
-from flightsim.scenario.base import RecordedFlight
+from flightsim.scenario.results import RecordedFlight, ScenarioError
 
 
 def sample_flights(prep: Prepared, disp, seed: int, k: int) -> list[tuple[str, Flight]]:
@@ -99,7 +99,7 @@ def refly_campaign(props: dict, out: Path, allow_scripts=frozenset()) -> None:
                               f"{type(a.get(key)).__name__}")
     try:
         scenario = sc.get(name)
-    except sc.ScenarioError as exc:
+    except ScenarioError as exc:
         raise ReplayError(f"re-flying campaign sample of {name!r}: {exc}") from None
     p = Path(path)
     if not p.is_file():
