@@ -268,7 +268,8 @@ def test_f86_undispersed_sample_gives_the_scenarios_own_metrics(tmp_path):
     nothing dispersed, its metrics are the scenario's (flight.fly, metrics.response against the
     baseline flight) for the same 30 s steps: the interaction to the last digits, the tracking
     RMS to 1e-4 (the runner's RMS counts the final row, the campaign's the steps flown)."""
-    from flightsim.scenario.base import RunOptions, get
+    from flightsim.scenario.base import RunOptions
+    from flightsim.scenario.discovery import get
 
     sc = get("f86-glidepath-airspeed")
     case = sc.campaign_case()

@@ -26,7 +26,7 @@ DELAY = ('format = "flightsim-dispersions-1"\nscenario = "x15-lateral-decoupling
 
 @pytest.fixture(scope="module")
 def case():
-    from flightsim.scenario.base import get
+    from flightsim.scenario.discovery import get
 
     return get(NAME).campaign_case()
 
