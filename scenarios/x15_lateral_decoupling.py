@@ -156,12 +156,12 @@ DEFAULT_DISPERSIONS = "x15_lateral_decoupling.dispersions.toml"
 #: the lower end of the 95 % Clopper-Pearson interval, at 1,000 samples; with the default
 #: dispersions, and with the computation delay alone (the dispersion the law is designed for)
 REQUIREMENTS = (
-    CampaignRequirement(0.95, confidence=0.95, n=1000,
-                        description="P(every limit met) >= 0.95, lower 95 % bound, default dispersions"),
-    CampaignRequirement(0.95, confidence=0.95, n=1000,
-                        dispersions="x15_lateral_decoupling.delay.dispersions.toml",
-                        description="P(every limit met) >= 0.95, lower 95 % bound, the computation "
-                                    "delay alone (0-2 frames)"),
+    CampaignRequirement("P(interaction <= 2 %) >= 0.95", 0.95,
+                        ["phi_step.interaction", "beta_step.interaction", "completed"],
+                        description="both steps' interaction within the limit, both flights flown "
+                                    "(default dispersions)"),
+    CampaignRequirement("P(pass) >= 0.95", 0.95,
+                        description="every limit met, interaction and tracking (default dispersions)"),
 )
 
 LAT = ["beta", "phi", "p", "r"]

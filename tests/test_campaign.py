@@ -11,6 +11,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import scipy.stats
+from flightsim.analysis.statistics import clopper_pearson
 from flightsim.campaign import dispersions as dp
 from flightsim.campaign import engine, report
 from flightsim.campaign import sample as sp
@@ -47,7 +48,7 @@ def _delay(frames: float) -> str:
 @pytest.mark.parametrize("k, n", [(0, 10), (1, 10), (7, 10), (10, 10), (950, 1000), (37, 412)])
 def test_clopper_pearson_is_scipys_exact_interval(k, n):
     ci = scipy.stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
-    assert report.clopper_pearson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    assert clopper_pearson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
 
 
 def test_an_undispersed_sample_flies_as_the_closed_loop_runner(tmp_path, case, prep):
@@ -92,6 +93,28 @@ def test_refly_alone_gives_the_same_bits_and_logging_changes_nothing(case, prep)
     sp.fly_sample(prep, d, 5, 4)
     b, _ = sp.fly_sample(prep, d, 5, 3, log=True)
     assert a == b
+
+
+def _same_row(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(
+        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a)
+
+
+@pytest.mark.parametrize("variant", ["", ".turbulence"])
+def test_a_batched_chunk_is_each_sample_flown_alone(case, prep, variant):
+    """One compiled call for a chunk (per-sample parameter arrays) gives each row the bits of its
+    sample flown alone, whatever the chunk's bounds (the default file and the one with gusts)."""
+    from flightsim.campaign import batch
+
+    path = str(case.default_dispersions).replace(".dispersions", f"{variant}.dispersions")
+    d = dp.load(path, case)
+    whole = batch.fly_chunk(prep, d, 3, 2, 6)
+    split = batch.fly_chunk(prep, d, 3, 2, 3) + batch.fly_chunk(prep, d, 3, 3, 6)
+    alone = [sp.fly_sample(prep, d, 3, k)[0] for k in range(2, 6)]
+    assert [r["sample"] for r in whole] == [2, 3, 4, 5]
+    assert all(_same_row(a, b) and _same_row(a, c) for a, b, c in zip(whole, split, alone, strict=True))
+    # the samples differ from one another (the parameters and the flights are not one copy)
+    assert len({r["phi_step.interaction"] for r in whole}) == 4
 
 
 def _table(path):
@@ -234,3 +257,51 @@ def test_command_line_bad_dispersion_file_exits_2_with_one_line(tmp_path):
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and str(p) in lines[0] and "aero.Cl.nope" in lines[0], r.stderr
+
+
+@pytest.mark.slow  # a sample's two legs recorded, then one re-flown by flightsim replay: ~1 min
+def test_a_worst_flight_recording_replays_bit_for_bit(tmp_path, case, prep):
+    from flightsim.campaign.flights import write_flights
+
+    d = _disp(tmp_path, case, _delay(1.5))
+    files = write_flights(prep, d, 3, [1], tmp_path)
+    assert [f.split("/")[-1] for f in files] == ["sample-1-phi_step.rrd", "sample-1-beta_step.rrd"]
+    r = _cli("replay", files[1])
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "bit-for-bit" in r.stdout
+    # the dispersion file changed since: the re-flight says so, in one line, and exits 2
+    (tmp_path / "d.toml").write_text(HEAD + _delay(0.5))
+    r = _cli("replay", files[1])
+    assert r.returncode == 2 and "has changed since the recording" in r.stderr, r.stderr
+
+
+@pytest.mark.slow  # the F-86 design, its nominal flights and the scenario's quick run: ~1 min
+def test_f86_undispersed_sample_gives_the_scenarios_own_metrics(tmp_path):
+    """The F-86 campaign measures each step against the same sample's no-command flight; with
+    nothing dispersed, its metrics are the scenario's (flight.fly, metrics.response against the
+    baseline flight) for the same 30 s steps: the interaction to the last digits, the tracking
+    RMS to 1e-4 (the runner's RMS counts the final row, the campaign's the steps flown)."""
+    from flightsim.scenario.base import RunOptions
+    from flightsim.scenario.discovery import get
+
+    sc = get("f86-glidepath-airspeed")
+    case = sc.campaign_case()
+    prep = sp.prepare(case)
+    p = tmp_path / "none.toml"
+    p.write_text('format = "flightsim-dispersions-1"\nscenario = "f86-glidepath-airspeed"\n')
+    row, _ = sp.fly_sample(prep, dp.load(p, case), 0, 0)
+    res = sc.execute(RunOptions(quick=True))  # the quick form flies 30 s, as the campaign does
+    assert res.error is None
+    for ch in ("airspeed", "glide_path"):
+        assert row[f"{ch}_step.interaction_ratio"] == pytest.approx(
+            res.metric(f"{ch}_step.interaction_ratio").value, rel=1e-9)
+        assert row[f"{ch}_step.tracking_rms"] == pytest.approx(res.metric(f"{ch}_step.tracking_rms").value,
+                                                               rel=1e-4)
+        assert row[f"{ch}_step.time_saturated"] == res.metric(f"{ch}_step.time_saturated").value == 0.0
+    assert row["passed"]
+    # the J47's lag 50 % longer than the design assumed: the responses leave their limits
+    slow = tmp_path / "slow.toml"
+    slow.write_text(p.read_text() + '[[dispersion]]\ntarget = "engine.J47.time_constant"\n'
+                    'distribution = "constant"\nmode = "relative"\nvalue = 0.5\nassumed = "test"\n')
+    row, _ = sp.fly_sample(prep, dp.load(slow, case), 0, 0)
+    assert not row["passed"]

@@ -148,20 +148,20 @@ def test_x15_scenario_passes_on_the_jsbsim_plant():
 
 
 def test_the_scenario_states_its_robustness_requirements():
-    from flightsim.scenario.campaign import CampaignRequirement
+    from flightsim.analysis.statistics import clopper_pearson
 
     case = x15.SCENARIO.campaign_case()
     req = case.requirements
-    assert [r.dispersions for r in req] == [None, "x15_lateral_decoupling.delay.dispersions.toml"]
-    assert all(r.probability == 0.95 and r.confidence == 0.95 and r.n == 1000 for r in req)
-    assert (x15.HERE / req[1].dispersions).exists()
+    assert [r.probability for r in req] == [0.95, 0.95]
+    assert all(r.confidence == 0.95 for r in req)
+    assert req[0].metrics == ["phi_step.interaction", "beta_step.interaction", "completed"]
+    assert req[1].metrics is None  # the sample passed: every limit met
     # Clopper-Pearson with every sample passed: the lower end is (alpha/2)^(1/n) in closed form
-    r = CampaignRequirement(0.95)
-    assert r.lower_bound(1000, 1000) == pytest.approx(0.025 ** (1 / 1000), rel=1e-12)
-    assert r.met(1000, 1000) and not r.met(20, 20)  # 20/20: 0.832 only
+    assert clopper_pearson(1000, 1000)[0] == pytest.approx(0.025 ** (1 / 1000), rel=1e-12)
+    assert clopper_pearson(20, 20)[0] < 0.95  # 20/20: 0.832 only
     # the smallest passing count at n = 1,000 (beta quantile, checked against its neighbour)
-    k = next(k for k in range(900, 1001) if r.met(k, 1000))
-    assert r.lower_bound(k, 1000) >= 0.95 > r.lower_bound(k - 1, 1000)
+    k = next(k for k in range(900, 1001) if clopper_pearson(k, 1000)[0] >= 0.95)
+    assert clopper_pearson(k - 1, 1000)[0] < 0.95
     assert 960 <= k <= 965
 
 

@@ -31,11 +31,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
 from flightsim.analysis.linearize import linearize  # noqa: E402
+from flightsim.analysis.statistics import clopper_pearson  # noqa: E402
 from flightsim.autopilots import delay_decoupling as dd  # noqa: E402
 from flightsim.autopilots import margins as mg  # noqa: E402
 from flightsim.campaign import dispersions as dsp  # noqa: E402
 from flightsim.campaign import engine  # noqa: E402
-from flightsim.campaign.report import clopper_pearson  # noqa: E402
 from flightsim.campaign.sample import prepare  # noqa: E402
 from flightsim.core.model import load_aircraft  # noqa: E402
 from flightsim.core.params import build  # noqa: E402

@@ -10,17 +10,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import scipy.stats
+from flightsim.analysis.statistics import clopper_pearson
 from flightsim.campaign.dispersions import Dispersions
-
-
-def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Exact two-sided interval of a binomial proportion ``k / n``."""
-    if n <= 0:
-        return (0.0, 1.0)
-    a = 1.0 - confidence
-    lo = 0.0 if k == 0 else float(scipy.stats.beta.ppf(a / 2, k, n - k + 1))
-    hi = 1.0 if k == n else float(scipy.stats.beta.ppf(1 - a / 2, k + 1, n - k))
-    return lo, hi
 
 
 def _summary(v: np.ndarray) -> dict:

@@ -18,6 +18,7 @@ import numpy as np
 from flightsim.campaign import turbulence as tb
 from flightsim.campaign.dispersions import Dispersions
 from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, Delays, Monitor, fly_leg
+from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.flight import (
     Law,
     Sensing,
@@ -25,9 +26,9 @@ from flightsim.closedloop.flight import (
     signal_index,
     signal_values,
     steps_per_frame,
-    stop_reason,
     trim_vectors,
 )
+from flightsim.closedloop.flight import stop_reason as runner_stop_reason
 from flightsim.core import dynamics as dyn
 from flightsim.core.dynamics import Model
 from flightsim.core.integrate import envelope_vector
@@ -71,6 +72,7 @@ class Prepared:
     state_names: list
     controls: list
     engines: list
+    baseline: int | None = None  # the leg whose monitored signals the others' are measured against
 
     @property
     def steps_per_sample(self) -> int:
@@ -123,7 +125,9 @@ def prepare(case) -> Prepared:
                     law=(law.A, law.B, law.C, law.D), x0=x0, u0=u0, eidx=su.eidx, midx=su.midx,
                     mtrim=su.mtrim, mwrap=su.mwrap, legs=legs, dt=dt, spf=spf, n=su.n, period=ap.dt,
                     V_trim=float(y0[dyn.Y_V]), term_slot=slot, state_names=list(params.state_names),
-                    controls=list(ac.controls), engines=[e.name for e in ac.engines])
+                    controls=list(ac.controls), engines=[e.name for e in ac.engines],
+                    baseline=(None if case.baseline is None else
+                              [leg.name for leg in case.legs].index(case.baseline)))
 
 
 @dataclass
@@ -256,23 +260,27 @@ class LegResult:
     reason: str
     stats: np.ndarray
     log: tuple | None = None
+    time_saturated: float | None = None  # s, legs measured against a baseline (from the log)
+
+
+def split_delay(v: float) -> tuple[int, float]:
+    """A delay in steps (or frames) as whole ones and a fraction (0 below 1e-9)."""
+    w = int(math.floor(v + 1e-12))
+    f = v - w
+    return w, (0.0 if f < 1e-9 else f)
 
 
 def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = False) -> list[LegResult]:
-    """Fly every leg of a dispersed sample."""
+    """Fly every leg of a dispersed sample (a case with a baseline leg: every leg logged, and the
+    others' statistics measured against the baseline's flight, :func:`against_baseline`)."""
+    keep = log
+    log = log or prep.baseline is not None
     out = []
     law = Law(*prep.law)
     sensing = Sensing(prep.midx, prep.mtrim, prep.mwrap)
-    params = prep.case.params
-    nx, ny, nu = params.nx, params.ny, params.nu
-    cw = int(math.floor(si.cdelay_steps + 1e-12))
-    cf = si.cdelay_steps - cw
-    if cf < 1e-9:
-        cf = 0.0
-    sw = int(math.floor(si.sdelay_frames + 1e-12))
-    sf = si.sdelay_frames - sw
-    if sf < 1e-9:
-        sf = 0.0
+    nx, ny, nu = prep.case.params.nx, prep.case.params.ny, prep.case.params.nu
+    cw, cf = split_delay(si.cdelay_steps)
+    sw, sf = split_delay(si.sdelay_frames)
     for li, leg in enumerate(prep.legs):
         rng = np.random.default_rng([int(seed), int(k), 1 + li])
         n_frames = leg.R.shape[0]
@@ -292,18 +300,69 @@ def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = 
                                sensing, leg.R, NZ, gust, si.wind, Delays(cw, cf, sw, sf), si.lag_a,
                                Monitor(leg.mon_idx, leg.mon_trim, leg.mon_wrap, leg.mon_ref), leg.k_from,
                                stats, log, X, Y, U)
-        if status == 0:
-            reason = "completed"
-        else:
-            t = (rows - 1) * prep.dt
-            yrow = Y[rows - 1] if log else np.full(ny, np.nan)
-            reason = (stop_reason(params, status, t, yrow, prep.env, np.full(len(prep.eidx), np.nan),
-                                   prep.case.autopilot.effectors).split(":")[0] if not log else
-                      stop_reason(params, status, t, yrow, prep.env, np.full(len(prep.eidx), np.nan),
-                                   prep.case.autopilot.effectors))
+        reason = stop_reason(prep, rows, status, Y[rows - 1] if log else None)
         out.append(LegResult(leg.name, rows, status, reason, stats,
                              (X[:rows], Y[:rows], U[:rows], NZ) if log else None))
+    if prep.baseline is not None:
+        against_baseline(prep, si, out)
+        if not keep:
+            for r in out:
+                r.log = None
     return out
+
+
+def _series(prep: Prepared, leg: PreparedLeg, r: LegResult) -> np.ndarray:
+    """The monitored perturbations of a logged leg at the start of each step flown (the rows the
+    kernel's statistics see), ``(steps, monitored)``."""
+    X, Y = r.log[0][:r.rows - 1], r.log[1][:r.rows - 1]
+    ny, nx = Y.shape[1], X.shape[1]
+    ca, sa = np.cos(Y[:, dyn.Y_ALPHA]), np.sin(Y[:, dyn.Y_ALPHA])
+    out = np.empty((X.shape[0], len(leg.monitor)))
+    for j, i in enumerate(leg.mon_idx):
+        if i < ny:
+            v = Y[:, i]
+        elif i < ny + nx:
+            v = X[:, i - ny]
+        elif i == ny + nx:
+            v = Y[:, dyn.Y_P] * ca + Y[:, dyn.Y_R] * sa
+        else:
+            v = Y[:, dyn.Y_R] * ca - Y[:, dyn.Y_P] * sa
+        v = v - leg.mon_trim[j]
+        out[:, j] = (v + np.pi) % (2.0 * np.pi) - np.pi if leg.mon_wrap[j] else v
+    return out
+
+
+def against_baseline(prep: Prepared, si: SampleInputs, results: list[LegResult]) -> None:
+    """Replace each non-baseline leg's statistics by those of its monitored signals minus the
+    baseline leg's (the same sample's aircraft flown with no command, step by step): peak |.|
+    from ``t_from``, sum of squares against the reference, final value (peak_unwrapped = peak);
+    and set its ``time_saturated`` (s: an effector clipped at its travel or at its rate limit,
+    :func:`flightsim.closedloop.metrics.effector_usage` on the sample's own limits). NaN when
+    either flight stopped early."""
+    b = prep.baseline
+    base = results[b]
+    vb = _series(prep, prep.legs[b], base) if base.status == 0 else None
+    act = si.arrays[4]
+    effectors = prep.case.autopilot.effectors
+    for li, (leg, r) in enumerate(zip(prep.legs, results, strict=True)):
+        if li == b:
+            continue
+        if r.status != 0 or vb is None:
+            r.stats[:] = np.nan
+            continue
+        d = _series(prep, leg, r) - vb[:, [prep.legs[b].monitor.index(m) for m in leg.monitor]]
+        a = np.abs(d[leg.k_from:])
+        r.stats[:, ST_PEAK] = a.max(axis=0) if a.size else 0.0
+        r.stats[:, ST_UPEAK] = r.stats[:, ST_PEAK]
+        r.stats[:, ST_SUMSQ] = np.sum((d - leg.mon_ref[:d.shape[0]]) ** 2, axis=0)
+        r.stats[:, ST_FINAL] = d[-1]
+        t = prep.dt * np.arange(r.rows)
+        sat = 0.0
+        for e, ci in zip(effectors, prep.eidx, strict=True):
+            rate = act[ci, dyn.A_RATE] if act[ci, dyn.A_TYPE] != 0 else math.inf
+            sat += mt.effector_usage(t, r.log[1][:, dyn.NY_BASE + ci], r.log[2][:, ci], act[ci, dyn.A_MIN],
+                                     act[ci, dyn.A_MAX], rate, name=e).time_saturated_s
+        r.time_saturated = sat
 
 
 def leg_stats(prep: Prepared, results: list[LegResult]) -> dict:
@@ -319,7 +378,34 @@ def leg_stats(prep: Prepared, results: list[LegResult]) -> dict:
                                                else math.nan)
             s[f"{leg.name}.{name}.final"] = float(r.stats[j, ST_FINAL]) if ok else math.nan
             s[f"{leg.name}.{name}.peak_unwrapped"] = float(r.stats[j, ST_UPEAK]) if ok else math.nan
+        if r.time_saturated is not None:
+            s[f"{leg.name}.time_saturated"] = r.time_saturated
     return s
+
+
+def stop_reason(prep: Prepared, rows: int, status: int, yrow: np.ndarray | None) -> str:
+    """Why a leg stopped: ``"completed"``, or the runner's reason (without the values when the
+    outputs were not logged, ``yrow`` None)."""
+    if status == 0:
+        return "completed"
+    params = prep.case.params
+    t = (rows - 1) * prep.dt
+    y = np.full(params.ny, np.nan) if yrow is None else yrow
+    text = runner_stop_reason(params, status, t, y, prep.env, np.full(len(prep.eidx), np.nan),
+                        prep.case.autopilot.effectors)
+    return text if yrow is not None else text.split(":")[0]
+
+
+def sample_row(prep: Prepared, k: int, x: dict, results: list[LegResult]) -> dict:
+    """The row of ``samples.parquet`` of sample ``k`` (drawn ``x``) from its legs' results."""
+    values = prep.case.evaluate(leg_stats(prep, results))
+    passed, margin = prep.case.judge(values)
+    # the short reason (a logged flight's carries the values at the stop; a row is the same logged or not)
+    stops = [f"{r.name}: {r.reason.split(':')[0]}" for r in results if r.status != 0]
+    return {"sample": int(k), **{c: float(v) for c, v in x.items()},
+            **{m.name: (bool(values[m.name]) if m.kind == "true" else float(values[m.name]))
+               for m in prep.case.metrics},
+            "margin": margin, "passed": passed, "stop_reason": "; ".join(stops) or "completed"}
 
 
 def fly_sample(prep: Prepared, disp: Dispersions, seed: int, k: int, log: bool = False) -> tuple[dict, list]:
@@ -328,12 +414,4 @@ def fly_sample(prep: Prepared, disp: Dispersions, seed: int, k: int, log: bool =
     x = disp.sample(seed, k)
     si = apply(prep, disp, x)
     results = fly_inputs(prep, si, seed, k, log=log)
-    values = prep.case.evaluate(leg_stats(prep, results))
-    passed, margin = prep.case.judge(values)
-    stops = [f"{r.name}: {r.reason}" for r in results if r.status != 0]
-    row = {"sample": int(k), **{c: float(v) for c, v in x.items()},
-           **{m.name: (bool(values[m.name]) if m.kind == "true" else float(values[m.name]))
-              for m in prep.case.metrics},
-           "margin": margin, "passed": passed, "stop_reason": "; ".join(stops) or "completed"}
-    return row, results
-
+    return sample_row(prep, k, x, results), results

@@ -28,7 +28,8 @@ class CampaignLeg:
     monitor : list of str
         Signals (the law's names, mapped by the case's ``signals``) whose statistics the
         flight computes as it flies: ``peak`` (largest |perturbation| from ``t_from``),
-        ``rms_ref`` (RMS of perturbation minus ``reference`` over the flight), ``final``.
+        ``rms_ref`` (RMS of perturbation minus ``reference`` over the flight), ``final``
+        (perturbations from the trim, or from the case's ``baseline`` leg).
     t_from : float
         s.
     reference : dict of str to numpy.ndarray, optional
@@ -55,37 +56,20 @@ class CampaignMetric:
 
 @dataclass
 class CampaignRequirement:
-    """A robustness requirement a scenario states: P(every limit met) >= ``probability``, judged on
-    the lower end of the two-sided ``confidence`` Clopper-Pearson interval of a campaign of ``n``
-    samples flown with ``dispersions`` (a file name beside the scenario; None: its default file).
+    """A robustness requirement: P(event) >= ``probability``, judged on the lower end of the
+    two-sided ``confidence`` Clopper-Pearson interval of the campaign's estimate.
 
-    Attributes
-    ----------
-    probability : float
-    confidence : float
-    n : int
-        The campaign size the requirement is stated at (a check may fly fewer, e.g. in CI).
-    dispersions : str or None
-    description : str
+    The event of a sample is ``metrics`` all within their limits (a ``max`` metric: finite and at
+    most its limit, or ``limit`` when given, for a single metric; a ``true`` metric: true);
+    ``metrics`` None: the sample passed (every limit met).
     """
 
+    name: str
     probability: float
+    metrics: list[str] | None = None
+    limit: float | None = None
     confidence: float = 0.95
-    n: int = 1000
-    dispersions: str | None = None
     description: str = ""
-
-    def lower_bound(self, passed: int, n: int) -> float:
-        """The lower end of the Clopper-Pearson interval of ``passed`` out of ``n``."""
-        from scipy.stats import beta  # lazy: scipy.stats is slow to import, and only a check needs it
-
-        if n <= 0 or passed <= 0:
-            return 0.0
-        return float(beta.ppf((1.0 - self.confidence) / 2.0, passed, n - passed + 1))
-
-    def met(self, passed: int, n: int) -> bool:
-        """Whether ``passed`` out of ``n`` meets it."""
-        return self.lower_bound(passed, n) >= self.probability
 
 
 @dataclass
@@ -115,8 +99,14 @@ class CampaignCase:
     measurement_units : dict
         Unit of each measurement (for sensor dispersions).
     label : str
+    baseline : str or None
+        A leg (flown with no command) whose monitored signals every other leg's are measured
+        against, step by step, on the same dispersed aircraft (a trim that is not an
+        equilibrium, e.g. a descent through thickening air); those legs also get
+        ``<leg>.time_saturated`` (s). None: perturbations from the trim.
     requirements : list of CampaignRequirement
-        The robustness requirements the scenario states (``flightsim validate --campaign``).
+        What ``flightsim validate --campaign`` checks; empty: one, every limit met with
+        probability 0.95 (:meth:`robustness_requirements`).
     """
 
     scenario: str
@@ -132,11 +122,20 @@ class CampaignCase:
     default_dispersions: Path | None = None
     measurement_units: dict = field(default_factory=dict)
     label: str = ""
-    requirements: list = field(default_factory=list)
+    requirements: list[CampaignRequirement] = field(default_factory=list)
+    baseline: str | None = None
+
+    def robustness_requirements(self) -> list[CampaignRequirement]:
+        """The requirements ``validate --campaign`` checks (the stated ones, or the default)."""
+        if self.requirements:
+            return list(self.requirements)
+        return [CampaignRequirement("P(pass) >= 0.95", 0.95,
+                                    description="a sample meets every limit of the scenario")]
 
     def judge(self, values: dict) -> tuple[bool, float]:
         """``(passed, margin)``: every limit met; the smallest normalised margin
-        ``(limit - value) / limit`` over the ``max`` metrics (-1 for a failed ``true`` metric or a
+        ``(limit - value) / |limit|`` over the ``max`` metrics (``limit - value`` for a zero
+        limit; -1 for a failed ``true`` metric or a
         non-finite value)."""
         ok = True
         margin = np.inf
@@ -155,5 +154,5 @@ class CampaignCase:
                 margin = min(margin, -1.0)
                 continue
             ok &= bool(v <= m.limit)
-            margin = min(margin, (m.limit - v) / abs(m.limit))
+            margin = min(margin, (m.limit - v) / (abs(m.limit) or 1.0))
         return bool(ok), float(margin if np.isfinite(margin) else 1.0)
