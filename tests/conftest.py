@@ -3,8 +3,17 @@
 from __future__ import annotations
 
 import copy
+import signal
 
 import pytest
+
+# The interruption tests send SIGINT as a terminal's Ctrl-C does. A process started in the
+# background by a non-interactive shell (as a CI runner may start the suite) inherits SIGINT
+# *ignored*, and an ignored signal stays ignored across exec, so the flightsim processes the tests
+# start would never see it. A terminal's foreground process never has it ignored: give this
+# process Python's own handler, which its children inherit as the default action.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 try:  # every hypothesis test is derandomized: the same examples on every run (a failure reproduces)
     from hypothesis import settings as _hypothesis_settings
