@@ -27,6 +27,7 @@ import math
 import sys
 from pathlib import Path
 
+from flightsim.cli.linear_report import print_linear_model, print_modes
 from flightsim.validation import output_file, output_folder
 
 
@@ -242,23 +243,9 @@ def cmd_stock_linearize(args) -> int:
         print(json.dumps(d, indent=2, default=float))
         return 0
     print_stock_trim(plant, tp)
-    # lazy: numpy print options only
-    import numpy as np
-
-    with np.printoptions(precision=6, suppress=False, linewidth=160):
-        print(f"linear model ({lm.axes} axes; JSBSim, central differences)")
-        print(f"  states  {lm.states}")
-        print(f"  inputs  {lm.inputs}")
-        print(f"  outputs {lm.outputs}")
-        for name in ("A", "B", "C", "D"):
-            print(f"{name} =\n{getattr(lm, name)}")
+    print_linear_model(lm, f"linear model ({lm.axes} axes; JSBSim, central differences)")
     print("difference steps (chosen per column, error estimate):")
     for k, v in lm.steps.items():
         print(f"  {k:10s} step {v['step']:.3g}  error {v['error']:.2g}")
-    print("modes:")
-    for m in lm.modes():
-        extra = (f"period {m.period_s:.4g} s (2pi/wn {m.natural_period_s:.4g} s)" if m.oscillatory
-                 else (f"time constant {m.time_constant_s:.4g} s" if m.time_constant_s else ""))
-        print(f"  {m.name:22s} {m.eigenvalue.real:+.5g} {m.eigenvalue.imag:+.5g}j  wn {m.wn:.4g} "
-              f"rad/s  zeta {m.zeta:.4g}  {extra}")
+    print_modes(lm)
     return 0

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 from flightsim.cli import jsbsim as jsbsim_cli
+from flightsim.cli.linear_report import print_linear_model, print_modes
 
 
 def _add_condition(p: argparse.ArgumentParser) -> None:
@@ -293,20 +294,9 @@ def _cmd_linearize(args) -> int:
             print(json.dumps(d, indent=2, default=_json_default))
             return 0
         _print_trim(tp)
-        with np.printoptions(precision=6, suppress=False, linewidth=160):
-            approx = f", {', '.join(lm.approximations)} approximations" if lm.approximations else ""
-            print(f"linear model ({lm.axes} axes{approx})")
-            print(f"  states  {lm.states}")
-            print(f"  inputs  {lm.inputs}")
-            print(f"  outputs {lm.outputs}")
-            for name in ("A", "B", "C", "D"):
-                print(f"{name} =\n{getattr(lm, name)}")
-        print("modes:")
-        for m in lm.modes():
-            extra = (f"period {m.period_s:.4g} s (2pi/wn {m.natural_period_s:.4g} s)" if m.oscillatory
-                     else (f"time constant {m.time_constant_s:.4g} s" if m.time_constant_s else ""))
-            print(f"  {m.name:22s} {m.eigenvalue.real:+.5g} {m.eigenvalue.imag:+.5g}j  wn {m.wn:.4g} "
-                  f"rad/s  zeta {m.zeta:.4g}  {extra}")
+        approx = f", {', '.join(lm.approximations)} approximations" if lm.approximations else ""
+        print_linear_model(lm, f"linear model ({lm.axes} axes{approx})")
+        print_modes(lm)
         if form is not None:
             print(form.summary())
         for e in errata:
