@@ -5,7 +5,7 @@ Run it: ``flightsim fly jsbsim-x15-lateral-decoupling`` or
 ``--png DIR``, ``--rrd PATH``).
 
 JSBSim's stock X15 (with the trimmed-stabilizer and thrust edits of
-:func:`flightsim.jsbsim.stock.write_stock_x15`, without which it cannot trim there) at
+:func:`flightsim.jsbsim.stock_x15.write_stock_x15`, without which it cannot trim there) at
 Parashar's speed and dynamic pressure: 6,000 ft/s, 200 psf, level, Mach 5.84, where it
 trims at its own alpha of 15.5 deg (ours trims at 20). The law flightsim's X-15
 scenario designs at its own condition rolls this aircraft 122 deg in 30 s on a 1 deg

@@ -16,8 +16,8 @@ _API = {
     "linearize": ("flightsim.analysis.linearize", "linearize"),
     "simulate": ("flightsim.core.simulate", "simulate"),
     "fly": ("flightsim.closedloop.flight", "fly"),
-    "record": ("flightsim.recording.recorder", "record_closed_loop"),
-    "record_flight_log": ("flightsim.recording.recorder", "record_flight_log"),
+    "record": ("flightsim.recording.finished", "record_closed_loop"),
+    "record_flight_log": ("flightsim.recording.finished", "record_flight_log"),
     "LinearAutopilot": ("flightsim.autopilots.base", "LinearAutopilot"),
     **{name: ("flightsim.closedloop.profiles", name)
        for name in ("Profile", "Constant", "Step", "Doublet", "Ramp", "Table")},

@@ -79,8 +79,8 @@ def rerun_server(tmp_path):
     import subprocess
     import time
 
-    from flightsim.recording.recorder import viewer_listening
-    from flightsim.scenario.recording import rerun_command
+    from flightsim.recording.targets import viewer_listening
+    from flightsim.scenario.join import rerun_command
 
     cmd = rerun_command()
     assert cmd, "the rerun executable ships with rerun-sdk"

@@ -106,9 +106,9 @@ def test_recordings_are_joined_by_merge_when_filter_fails(tmp_path, monkeypatch)
     from flightsim.core.params import build
     from flightsim.core.simulate import simulate
     from flightsim.core.state import make_state
-    from flightsim.recording.recorder import record_flight_log
+    from flightsim.recording.finished import record_flight_log
     from flightsim.recording.replay import open_recordings
-    from flightsim.scenario import recording as sr
+    from flightsim.scenario import join as sr
 
     real = sr.rerun_command()
     p = build(load_aircraft("f86"))
@@ -137,7 +137,7 @@ def test_recordings_are_joined_by_merge_when_filter_fails(tmp_path, monkeypatch)
 def test_simulate_keeps_its_summary_and_csv_when_the_recording_fails(tmp_path, monkeypatch, capsys):
     import flightsim.cli.simulate
     from flightsim.cli.main import main
-    from flightsim.recording.recorder import RecordingError
+    from flightsim.recording import RecordingError
 
     def fails(*a, **k):
         raise RecordingError("no space left on device")

@@ -166,7 +166,7 @@ def test_the_scenario_states_its_robustness_requirements():
 
 
 def test_sampled_loop_is_the_runners_linear_prediction():
-    # two implementations of the same sampled linear loop: the runner's (closedloop/flight.py,
+    # two implementations of the same sampled linear loop: the runner's (closedloop/prediction.py,
     # the full 12-state plant with the pitch damper) and this module's (lateral states only):
     # at this trim the axes do not couple, so they agree to round-off
     from flightsim.closedloop.flight import fly

@@ -352,7 +352,8 @@ def test_unsupported_daveml_model_is_refused_when_loaded(tmp_path):
 
 
 def test_jsbsim_export_refuses_a_daveml_aircraft(f16, tmp_path):
-    from flightsim.jsbsim.export import JSBSimExportError, export_jsbsim
+    from flightsim.jsbsim.export import export_jsbsim
+    from flightsim.jsbsim.export_model import JSBSimExportError
 
     with pytest.raises(JSBSimExportError, match=r"DAVE-ML files \(\[daveml\]\)"):
         export_jsbsim(f16, tmp_path)

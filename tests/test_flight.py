@@ -20,8 +20,9 @@ from flightsim.analysis.linearize import linearize
 from flightsim.analysis.trim import trim
 from flightsim.autopilots.base import Autopilot, LinearAutopilot, RollSideslipHold
 from flightsim.autopilots.lqi import lqi_law
-from flightsim.closedloop import flight as fl
-from flightsim.closedloop.flight import FlightError, fly
+from flightsim.closedloop import preflight as fl
+from flightsim.closedloop.flight import fly
+from flightsim.closedloop.preflight import FlightError
 from flightsim.closedloop.profiles import (
     Constant,
     Doublet,

@@ -21,16 +21,12 @@ from flightsim.core.model import load_aircraft  # noqa: E402
 from flightsim.core.params import build  # noqa: E402
 from flightsim.core.state import make_state  # noqa: E402
 from flightsim.core.units import DEG, G0_FT_S2  # noqa: E402
-from flightsim.jsbsim.crosscheck import (  # noqa: E402
-    TOL_FORCES,
-    TOL_TRIM,
-    check_forces,
-    check_linearization,
-    check_trajectory,
-    crosscheck,
-    jsbsim_steps_per_second,
-)
-from flightsim.jsbsim.export import JSBSimExportError, export_jsbsim  # noqa: E402
+from flightsim.jsbsim.crosscheck import crosscheck, jsbsim_steps_per_second  # noqa: E402
+from flightsim.jsbsim.crosscheck_linear import check_linearization  # noqa: E402
+from flightsim.jsbsim.crosscheck_static import TOL_FORCES, TOL_TRIM, check_forces  # noqa: E402
+from flightsim.jsbsim.crosscheck_trajectory import check_trajectory  # noqa: E402
+from flightsim.jsbsim.export import export_jsbsim  # noqa: E402
+from flightsim.jsbsim.export_model import JSBSimExportError  # noqa: E402
 from flightsim.jsbsim.session import CrossCheckError, JSBSimSession, planet_radius_for  # noqa: E402
 
 pytestmark = pytest.mark.jsbsim
@@ -331,7 +327,7 @@ def test_second_order_actuator_is_the_exact_step_response(tmp_path):
 
 
 def test_condition_overrides_reference(f86):
-    from flightsim.jsbsim.crosscheck import with_condition
+    from flightsim.jsbsim.crosscheck_static import with_condition
 
     ac = with_condition(f86, speed_ft_s=300.0, gamma_deg=-2.0)
     assert ac.reference["speed"].value == 300.0

@@ -8,7 +8,7 @@
   agree to the integrators' difference (JSBSim's Adams-Bashforth 4 against our RK4 at
   the same step). Without it the difference is first order in the step.
 * JSBSim's stock X15 (two edits: a trimmed stabilizer and a thrust throttleable from
-  zero, :func:`flightsim.jsbsim.stock.write_stock_x15`) is trimmed by FGTrim at
+  zero, :func:`flightsim.jsbsim.stock_x15.write_stock_x15`) is trimmed by FGTrim at
   Parashar's speed and dynamic pressure, its controls are mapped from its FCS, and the
   X-15 decoupler designed on our model flies it.
 """
@@ -30,15 +30,17 @@ os.environ.setdefault("JSBSIM_DEBUG", "0")
 from flightsim.analysis.linearize import linearize  # noqa: E402
 from flightsim.autopilots import falb_wolovich as fw  # noqa: E402
 from flightsim.autopilots.base import Autopilot, LinearAutopilot  # noqa: E402
-from flightsim.closedloop.flight import FlightError, fly  # noqa: E402
+from flightsim.closedloop.flight import fly  # noqa: E402
+from flightsim.closedloop.preflight import FlightError  # noqa: E402
 from flightsim.closedloop.profiles import Step  # noqa: E402
 from flightsim.core.model import load_aircraft  # noqa: E402
 from flightsim.core.params import Environment, build  # noqa: E402
 from flightsim.jsbsim.plant import JSBSimPlantError, exported_plant  # noqa: E402
 from flightsim.jsbsim.runner import fly_jsbsim  # noqa: E402
-from flightsim.jsbsim.stock import StockTrim, stock_x15_plant  # noqa: E402
 from flightsim.jsbsim.stock_linear import lateral_model  # noqa: E402
+from flightsim.jsbsim.stock_start import StockTrim  # noqa: E402
 from flightsim.jsbsim.stock_trim import trim_stock_x15  # noqa: E402
+from flightsim.jsbsim.stock_x15 import stock_x15_plant  # noqa: E402
 from flightsim.scenario import plant as cli_plant  # noqa: E402
 from flightsim.scenarios.x15_lateral_decoupling import (  # noqa: E402
     BETA_ROOTS,
@@ -212,7 +214,7 @@ def test_measurements_are_the_logged_signals(f86, tmp_path):
                                    atol=1e-12 * max(1.0, abs(f.trim[name])), err_msg=name)
     assert np.ptp(f.response("h")) > 0.1 and np.ptp(f.response("CL")) > 1e-3
     # and a recording of it works as of our flights
-    from flightsim.recording.recorder import record_closed_loop
+    from flightsim.recording.finished import record_closed_loop
 
     record_closed_loop(f, tmp_path / "jsbsim.rrd")
     assert (tmp_path / "jsbsim.rrd").stat().st_size > 10_000

@@ -27,8 +27,10 @@ os.environ.setdefault("JSBSIM_DEBUG", "0")
 import control as ct  # noqa: E402
 from flightsim.jsbsim.dispersed import DelayedAutopilot  # noqa: E402
 from flightsim.jsbsim.plant import JSBSimPlantError  # noqa: E402
-from flightsim.jsbsim.stock import ACCELERATIONS, resolve, stock_plant  # noqa: E402
+from flightsim.jsbsim.stock import stock_plant  # noqa: E402
 from flightsim.jsbsim.stock_linear import lateral_model, linearize_stock  # noqa: E402
+from flightsim.jsbsim.stock_names import resolve  # noqa: E402
+from flightsim.jsbsim.stock_start import ACCELERATIONS  # noqa: E402
 from flightsim.jsbsim.stock_trim import trim_stock  # noqa: E402
 
 pytestmark = pytest.mark.jsbsim

@@ -21,17 +21,12 @@ from flightsim.core.model import load_aircraft
 from flightsim.core.params import build
 from flightsim.core.simulate import simulate
 from flightsim.core.state import make_state
-from flightsim.recording.recorder import (
-    LIVE_CHUNK_S,
-    Recorder,
-    RecordingError,
-    default_recording_path,
-    matrix_markdown,
-    record_closed_loop,
-    record_flight_log,
-    recording_target,
-)
+from flightsim.recording import RecordingError
+from flightsim.recording.finished import record_closed_loop, record_flight_log
+from flightsim.recording.recorder import LIVE_CHUNK_S, Recorder
 from flightsim.recording.replay import blueprint_views, open_recording
+from flightsim.recording.targets import default_recording_path, recording_target
+from flightsim.recording.view import matrix_markdown
 from rerun.chunk import RrdReader
 
 DEG = math.pi / 180.0
@@ -186,7 +181,7 @@ def test_default_blueprint_has_a_view_per_channel_controls_3d_and_summary(f86, t
 
 
 class _FakeClosedLoop:
-    """What Recorder.log_closed_loop reads of a flightsim.closedloop.flight.Flight (commands, trim,
+    """What Recorder.log_closed_loop reads of a flightsim.closedloop.records.Flight (commands, trim,
     responses)."""
 
     def __init__(self, log, linear=True):
@@ -407,7 +402,7 @@ def test_a_flights_rows_and_layout_record_the_same_as_its_log(f86, tmp_path):
     """What the recording process is sent (FlightRows: plain rows and a FlightLayout, with the
     summary written here) records exactly what the FlightLog does."""
     from flightsim.recording.layout import FlightRows, layout_of, rows_of
-    from flightsim.recording.recorder import flight_summary_markdown
+    from flightsim.recording.view import flight_summary_markdown
 
     log = flight(f86, duration=1.0)
     lay = layout_of(f86)
@@ -450,7 +445,7 @@ def test_flight_rows_unpickle_without_the_dynamics(f86, tmp_path):
     from flightsim.recording.layout import rows_of
 
     (tmp_path / "rows.pkl").write_bytes(pickle.dumps(rows_of(flight(f86, duration=0.2))))
-    code = ("import pickle, sys; import flightsim.recording.recorder, flightsim.recording.streaming, "
+    code = ("import pickle, sys; import flightsim.recording.finished, flightsim.recording.streaming, "
             "flightsim.scenario.recording; "
             f"r = pickle.loads(open({str(tmp_path / 'rows.pkl')!r}, 'rb').read()); "
             "print(len(r), r.layout.aircraft, sorted(m for m in "

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from flightsim.recording import RecordingError
-from flightsim.recording.recorder import Recorder, record_flight_log
+from flightsim.recording.finished import record_flight_log
+from flightsim.recording.recorder import Recorder
 from flightsim.recording.replay import open_recordings, open_recordings_apart
 
 _READER = r"""

@@ -19,7 +19,9 @@ from flightsim.core.model import load_aircraft
 from flightsim.core.params import build
 from flightsim.core.simulate import simulate
 from flightsim.core.state import make_state
-from flightsim.recording.recorder import Recorder, RecordingError, record_flight_log
+from flightsim.recording import RecordingError
+from flightsim.recording.finished import record_flight_log
+from flightsim.recording.recorder import Recorder
 from flightsim.recording.replay import compare_recordings, open_recording, replay
 from flightsim.recording.replay_inputs import (
     JSBSIM_SIGNALS,
@@ -347,7 +349,7 @@ def test_a_scenario_flight_re_flies_bit_for_bit(tmp_path):
     the two files is compared.
     """
     from flightsim.recording.replay import open_recordings
-    from flightsim.scenario.recording import refly_scenario, scenario_replay_properties
+    from flightsim.scenario.refly import refly_scenario, scenario_replay_properties
 
     first = tmp_path / "fly.rrd"
     assert main(["fly", "f86-glidepath-airspeed", "--quick", "--rrd", str(first)]) == 0

@@ -12,8 +12,9 @@ from flightsim.core.model import load_aircraft
 from flightsim.core.params import build
 from flightsim.core.simulate import simulate
 from flightsim.core.state import make_state
+from flightsim.recording import RecordingError
 from flightsim.recording import compat as rerun_compat
-from flightsim.recording.recorder import RecordingError, record_flight_log
+from flightsim.recording.finished import record_flight_log
 from flightsim.recording.replay import open_recordings
 from flightsim.validation import rrd_framing_problem
 

@@ -11,15 +11,12 @@ import time
 
 import numpy as np
 import pytest
+from flightsim.recording import RecordingError
+from flightsim.recording.process import RecordingProcess
 from flightsim.recording.replay import open_recordings
 from flightsim.scenario.base import RunOptions, Scenario
 from flightsim.scenario.discovery import get
-from flightsim.scenario.recording import (
-    RecordingError,
-    RecordingProcess,
-    RunRecording,
-    _child_open,
-)
+from flightsim.scenario.recording import RunRecording, _child_open
 
 
 def _series(path):
@@ -60,7 +57,8 @@ def _ends(path):
 
 
 def _jobs(result):
-    from flightsim.scenario.recording import recording_job, run_properties
+    from flightsim.scenario.jobs import recording_job
+    from flightsim.scenario.refly import run_properties
 
     base = run_properties(result.name, RunOptions(quick=True))
     return [recording_job(rf, result.name, base) for rf in result.record]
@@ -72,20 +70,21 @@ def test_a_runs_file_is_joined_as_its_flights_come(f86_quick, tmp_path, monkeypa
     and verdict follow as a continuation of each recording (or, for a flight not written yet
     when the run ends, go in with it): one file, each flight once, with the end's summary and
     properties, and no merge at the end."""
-    import flightsim.scenario.recording as sr
+    import flightsim.scenario.join as join
+    import flightsim.scenario.writer as sw
 
     result, _, _ = f86_quick
-    monkeypatch.setattr(sr, "merge_recordings", lambda *a: pytest.fail("merged at the end"))
-    w = sr.FlightWriter(tmp_path / "run.rrd")
+    monkeypatch.setattr(join, "merge_recordings", lambda *a: pytest.fail("merged at the end"))
+    w = sw.FlightWriter(tmp_path / "run.rrd")
     if written == "after the end":
-        write = sr._write
+        write = sw.write_job
 
         def late(job, path):
             while w._end is None:
                 time.sleep(0.005)
             return write(job, path)
 
-        monkeypatch.setattr(sr, "_write", late)
+        monkeypatch.setattr(sw, "write_job", late)
     jobs = _jobs(result)
     for k, job in enumerate(jobs):
         w.add(k, job)
@@ -107,15 +106,15 @@ def test_a_runs_file_is_joined_as_its_flights_come(f86_quick, tmp_path, monkeypa
 
 
 def test_without_the_joiner_the_flights_are_merged_at_the_end(f86_quick, tmp_path, monkeypatch):
-    import flightsim.scenario.recording as sr
+    import flightsim.scenario.writer as sw
 
     result, _, _ = f86_quick
 
     def no_tool(out):
         raise OSError("no rerun tool")
 
-    monkeypatch.setattr(sr, "_Joiner", no_tool)
-    w = sr.FlightWriter(tmp_path / "run.rrd")
+    monkeypatch.setattr(sw, "Joiner", no_tool)
+    w = sw.FlightWriter(tmp_path / "run.rrd")
     for k, job in enumerate(_jobs(result)):
         w.add(k, job)
     files, _ = w.finish(None, "# merged", {"passed": False})
@@ -213,7 +212,7 @@ def test_a_dead_process_is_a_clear_error():
                     reason="a display would open a real viewer window")
 def test_spawn_without_a_display_still_writes_the_file(tmp_path):
     """``--spawn --rrd``: with no display the viewer cannot start; the file is written all the same."""
-    from flightsim.recording.recorder import DEFAULT_GRPC_URL, viewer_listening
+    from flightsim.recording.targets import DEFAULT_GRPC_URL, viewer_listening
 
     if viewer_listening(DEFAULT_GRPC_URL, 0.2):
         pytest.skip("a Rerun viewer is already listening on the default port")
@@ -310,7 +309,8 @@ def test_the_recording_outlives_a_parent_that_dies(tmp_path):
         "from pathlib import Path\n"
         "from flightsim.scenario.base import RunOptions\n"
         "from flightsim.scenario.discovery import get\n"
-        "from flightsim.scenario.recording import RecordingProcess, RunRecording, _child_open\n"
+        "from flightsim.recording.process import RecordingProcess\n"
+        "from flightsim.scenario.recording import RunRecording, _child_open\n"
         "res = get('f86-glidepath-airspeed').execute(RunOptions(quick=True))\n"
         "p = RecordingProcess()\n"
         f"rec = RunRecording(res.name, RunOptions(quick=True, rrd=Path({str(out)!r})), p)\n"

@@ -16,11 +16,14 @@ import numpy as np
 import pytest
 from flightsim.analysis.linearize import linearize
 from flightsim.analysis.trim import trim
-from flightsim.closedloop.flight import FlightError, fly
+from flightsim.closedloop.flight import fly
+from flightsim.closedloop.preflight import FlightError
 from flightsim.closedloop.profiles import Step
 from flightsim.core.model import load_aircraft
 from flightsim.core.params import build
-from flightsim.recording.recorder import Recorder, RecordingError, closed_loop_channels
+from flightsim.recording import RecordingError
+from flightsim.recording.finished import closed_loop_channels
+from flightsim.recording.recorder import Recorder
 from flightsim.recording.replay import open_recording
 from flightsim.recording.streaming import BackgroundRecorder, FlightStream, Pacer, channels_of
 from test_flight import LAT, lqi

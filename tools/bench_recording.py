@@ -76,7 +76,8 @@ def x15_closed_loop(seconds: float):
 
 
 def record_closed_loop(flight, path: Path) -> None:
-    from flightsim.recording.recorder import Recorder, closed_loop_channels
+    from flightsim.recording.finished import closed_loop_channels
+    from flightsim.recording.recorder import Recorder
 
     with Recorder(path) as rec:
         rec.begin(flight.log.params, channels=closed_loop_channels(flight), properties={"kind": "benchmark"},
@@ -162,7 +163,7 @@ def measure_checksums(seconds: float, repeats: int) -> dict:
     from flightsim.cli.main import build_parser
     from flightsim.cli.simulate import simulate_from_args
     from flightsim.recording import recorder
-    from flightsim.recording.recorder import record_flight_log
+    from flightsim.recording.finished import record_flight_log
 
     params, go = x15_closed_loop(seconds)
     flight = go("compiled")

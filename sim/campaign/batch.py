@@ -35,7 +35,7 @@ from flightsim.campaign.sample import (
     split_delay,
     stop_reason,
 )
-from flightsim.closedloop.flight import Law, Sensing
+from flightsim.closedloop.kernels import Law, Sensing
 from flightsim.core.dynamics import Model
 from flightsim.jit import numba
 

@@ -1,10 +1,10 @@
-"""A campaign sample as :class:`~flightsim.closedloop.flight.Flight` records, for a recording.
+"""A campaign sample as :class:`~flightsim.closedloop.records.Flight` records, for a recording.
 
 The sample is re-flown by the same compiled kernel with logging on (the same numbers as its
 row: the statistics are computed alike whether rows are logged or not), and each leg becomes a
 ``Flight`` (nonlinear log, held commands; the controller's outputs and measurements are not
 logged by the campaign kernel and are left at zero) written through the scenario recording
-path (:func:`flightsim.scenario.recording.recording_job`).
+path (:func:`flightsim.scenario.jobs.recording_job`).
 
 The recordings name the re-flyer ``campaign`` (:func:`refly_campaign`, registered with
 :mod:`flightsim.recording.reflyers`): ``flightsim replay FILE.rrd`` re-flies the sample from the
@@ -21,13 +21,16 @@ from pathlib import Path
 import numpy as np
 from flightsim.campaign import dispersions as dp
 from flightsim.campaign.sample import Prepared, fly_sample, prepare
-from flightsim.closedloop.flight import STATUS, Flight, held, setup_flight, signal_values
+from flightsim.closedloop.preflight import setup_flight, signal_values
+from flightsim.closedloop.records import Flight, held
+from flightsim.core.integrate import STATUS
 from flightsim.core.params import evaluate
 from flightsim.core.simulate import FlightLog
 from flightsim.recording import RecordingError as ReplayError
 from flightsim.recording.reflyers import register_reflyer
 from flightsim.scenario import discovery as sc
-from flightsim.scenario import recording as sr
+from flightsim.scenario import jobs as sj
+from flightsim.scenario.refly import recorded_args
 from flightsim.scenario.results import RecordedFlight, ScenarioError
 
 
@@ -66,7 +69,7 @@ def _job(prep: Prepared, disp, seed: int, k: int, leg: str, f: Flight):
     sha = hashlib.sha256(Path(disp.path).read_bytes()).hexdigest()
     args = {"scenario": prep.case.scenario, "dispersions": str(Path(disp.path).resolve()),
             "dispersions_sha256": sha, "seed": int(seed), "sample": int(k), "leg": leg}
-    return sr.recording_job(rf, prep.case.scenario,
+    return sj.recording_job(rf, prep.case.scenario,
                             {"scenario": prep.case.scenario, "campaign_seed": int(seed),
                              "campaign_sample": int(k), "dispersions": str(disp.path),
                              "command": f"flightsim fly {prep.case.scenario} --seed {seed} --sample {k}",
@@ -79,7 +82,7 @@ def write_flights(prep: Prepared, disp, seed: int, samples: list[int], out: Path
     for k in samples:
         for leg, f in sample_flights(prep, disp, seed, k):
             p = Path(out) / f"sample-{k}-{leg}.rrd"
-            sr._write(_job(prep, disp, seed, k, leg, f), p)
+            sj.write_job(_job(prep, disp, seed, k, leg, f), p)
             files.append(str(p))
     return files
 
@@ -88,7 +91,7 @@ def refly_campaign(props: dict, out: Path, allow_scripts=frozenset()) -> None:
     """Re-fly a recorded campaign sample's leg into ``out`` (the ``campaign`` re-flyer). Runs no
     code the recording names: a shipped scenario by name, a dispersion file (data) whose SHA-256
     must be the recorded one."""
-    a = sr._recorded_args(props)
+    a = recorded_args(props)
     name, path = a.get("scenario"), a.get("dispersions")
     if not isinstance(name, str) or name.endswith(".py") or "/" in name or "\\" in name:
         raise ReplayError(f"re-flying a campaign sample: expected a shipped scenario's name, found {name!r}")
@@ -117,7 +120,7 @@ def refly_campaign(props: dict, out: Path, allow_scripts=frozenset()) -> None:
     if a["leg"] not in flights:
         raise ReplayError(f"re-flying campaign sample: {name} has no leg {a['leg']!r}; expected one of "
                           f"{', '.join(flights)}")
-    sr._write(_job(prep, disp, a["seed"], a["sample"], a["leg"], flights[a["leg"]]), Path(out))
+    sj.write_job(_job(prep, disp, a["seed"], a["sample"], a["leg"], flights[a["leg"]]), Path(out))
 
 
 register_reflyer("campaign", refly_campaign)

@@ -1,6 +1,6 @@
 """The compiled flight of one campaign leg: the nominal law on a dispersed aircraft.
 
-:func:`fly_leg` is the closed loop of :func:`flightsim.closedloop.flight._closed_loop` (RK4 at
+:func:`fly_leg` is the closed loop of :func:`flightsim.closedloop.kernels.closed_loop` (RK4 at
 ``dt``, the discrete linear law every ``spf`` steps, the same measurement and law arithmetic)
 with what a campaign disperses and nothing it does not need:
 
@@ -22,7 +22,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from flightsim.closedloop.flight import law_step, measure, wrap_angle_kernel
+from flightsim.closedloop.kernels import law_step, measure, wrap_angle_kernel
 from flightsim.core import dynamics as dyn
 from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_step
 from flightsim.jit import numba

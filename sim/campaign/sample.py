@@ -19,16 +19,15 @@ from flightsim.campaign import turbulence as tb
 from flightsim.campaign.dispersions import Dispersions
 from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, Delays, Monitor, fly_leg
 from flightsim.closedloop import metrics as mt
-from flightsim.closedloop.flight import (
-    Law,
-    Sensing,
+from flightsim.closedloop.kernels import Law, Sensing
+from flightsim.closedloop.preflight import (
     setup_flight,
     signal_index,
     signal_values,
     steps_per_frame,
     trim_vectors,
 )
-from flightsim.closedloop.flight import stop_reason as runner_stop_reason
+from flightsim.closedloop.records import stop_reason as runner_stop_reason
 from flightsim.core import dynamics as dyn
 from flightsim.core.dynamics import Model
 from flightsim.core.integrate import envelope_vector

@@ -34,7 +34,7 @@ from flightsim.validation import output_file, output_folder
 def register(subparsers) -> None:
     """Add ``export-jsbsim`` and ``crosscheck`` to an argparse subparsers object."""
     # lazy: numba; building the parser must not compile
-    from flightsim.jsbsim.export import FLAT_PLANET_RADIUS_FT
+    from flightsim.jsbsim.export_model import FLAT_PLANET_RADIUS_FT
 
     e = subparsers.add_parser("export-jsbsim", help="write an aircraft as a JSBSim model (XML)",
                               description="Write a JSBSim aircraft with the same mass, inertia, "
@@ -101,7 +101,8 @@ def _cmd_export(args) -> int:
 def _cmd_crosscheck(args) -> int:
     # lazy: numba and JSBSim, for this command only
     from flightsim.core.model import load_aircraft
-    from flightsim.jsbsim.crosscheck import CrossCheckError, crosscheck
+    from flightsim.jsbsim.crosscheck import crosscheck
+    from flightsim.jsbsim.session import CrossCheckError
 
     ac = load_aircraft(args.aircraft)
     png = args.png
@@ -165,7 +166,8 @@ def stock_trim(args):
     """
     # lazy: JSBSim, for a jsbsim: aircraft only
     from flightsim.jsbsim.plant import JSBSimPlantError
-    from flightsim.jsbsim.stock import parse_name, resolve, stock_plant
+    from flightsim.jsbsim.stock import stock_plant
+    from flightsim.jsbsim.stock_names import parse_name, resolve
     from flightsim.jsbsim.stock_trim import trim_stock
 
     for opt, dest in _REFUSED.items():

@@ -27,7 +27,7 @@ from flightsim.validation import output_file
 def register(subparsers) -> None:
     """Add the ``replay`` subcommand."""
     # lazy: numpy and the recorder; building the parser must stay light
-    from flightsim.recording.recorder import add_recording_arguments
+    from flightsim.recording.targets import add_recording_arguments
 
     p = subparsers.add_parser(
         "replay", help="re-fly a recorded flight and check it bit for bit, or fly a recorded control history",
@@ -67,7 +67,7 @@ def _replay(args) -> int:
     from flightsim.cli import simulate  # noqa: F401
     from flightsim.recording import replay_inputs  # noqa: F401
     from flightsim.recording.replay import replay
-    from flightsim.scenario import recording  # noqa: F401
+    from flightsim.scenario import refly  # noqa: F401
 
     for opt in ("dt", "map"):
         if getattr(args, opt):
@@ -95,8 +95,8 @@ def _replay(args) -> int:
 
 def _inputs(args) -> int:
     # lazy: numba, when the command runs
-    from flightsim.recording.recorder import recording_target
     from flightsim.recording.replay_inputs import fly_inputs, parse_mapping, record_inputs_flight
+    from flightsim.recording.targets import recording_target
 
     for opt in ("keep", "allow_script"):
         if getattr(args, opt):

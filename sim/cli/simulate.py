@@ -106,7 +106,7 @@ def register(subparsers) -> None:
     s.add_argument("--csv", type=output_file, metavar="FILE", help="write the flight log as CSV")
     s.add_argument("--json", action="store_true", help="print the flight log as JSON")
     # lazy: numpy; main() starts the recording process first
-    from flightsim.recording.recorder import add_recording_arguments
+    from flightsim.recording.targets import add_recording_arguments
 
     add_recording_arguments(s)
     s.set_defaults(func=_cmd_simulate)
@@ -114,7 +114,7 @@ def register(subparsers) -> None:
 
 def _cmd_simulate(args) -> int:
     # lazy: numpy and the recorder, after the recording process starts
-    from flightsim.recording.recorder import recording_target
+    from flightsim.recording.targets import recording_target
 
     path, spawn, connect = recording_target(args, os.path.splitext(os.path.basename(args.aircraft))[0])
     process = None
@@ -240,12 +240,13 @@ def record_simulation(log: FlightLog, args, path: str | Path | None = None, *, s
                       connect: str | None = None, command: str = "", process=None) -> None:
     """Record a ``flightsim simulate`` flight with what :func:`refly_simulate` needs to re-fly it.
 
-    With a live ``process`` (a :class:`flightsim.scenario.recording.RecordingProcess`) and only a
+    With a live ``process`` (a :class:`flightsim.recording.process.RecordingProcess`) and only a
     file to write, the file is written there (Rerun was imported there while this one flew);
     a process that stopped is replaced by this one.
     """
     # lazy: numpy and the recorder, after the recording process starts
-    from flightsim.recording.recorder import flight_summary_markdown, record_flight_log, write_flight_log
+    from flightsim.recording.finished import record_flight_log, write_flight_log
+    from flightsim.recording.view import flight_summary_markdown
 
     props = simulation_properties(log, args, command)
     name = f"{log.params.aircraft.name} simulate"

@@ -2,7 +2,7 @@
 
 Everything here works on plain arrays (time in s, signals as perturbations
 about trim, in internal units), with thin helpers that read a
-:class:`flightsim.closedloop.flight.Flight`:
+:class:`flightsim.closedloop.records.Flight`:
 
 * :func:`step_metrics`: rise time, settling time, overshoot and steady-state
   error of one channel's response to a step of known amplitude.
@@ -404,7 +404,7 @@ def control_usage(flight, effectors: Sequence[str] | None = None) -> dict[str, C
 
     Parameters
     ----------
-    flight : flightsim.closedloop.flight.Flight
+    flight : flightsim.closedloop.records.Flight
     effectors : sequence of str, optional
         Default: the autopilot's effectors.
 

@@ -8,7 +8,7 @@ dispersions a stock JSBSim model can be given from outside its files:
 * **command delay**: the law's outputs held 0 .. ``delay_periods_max`` extra control
   periods (:class:`DelayedAutopilot`), on top of JSBSim's own frame;
 * **initial offsets** of beta, phi (normal, rad) and body p, r (normal, rad/s) from the
-  trim (:meth:`flightsim.jsbsim.stock.StockTrim.disturbed`);
+  trim (:meth:`flightsim.jsbsim.stock_start.StockTrim.disturbed`);
 * **wind**: a constant horizontal wind (normal north and east components, ft/s), present
   from the start (the aircraft starts at its trim's motion over the ground);
 * **mass**: fuel added to or taken from the tanks (normal, lb; none for a model whose
@@ -29,7 +29,7 @@ from flightsim.analysis.statistics import clopper_pearson
 from flightsim.autopilots.base import Autopilot
 from flightsim.jsbsim.plant import JSBSimPlant, JSBSimPlantError
 from flightsim.jsbsim.runner import fly_jsbsim
-from flightsim.jsbsim.stock import StockTrim, tank_properties
+from flightsim.jsbsim.stock_start import StockTrim, tank_properties
 
 
 class DelayedAutopilot(Autopilot):

@@ -11,9 +11,9 @@ Three kinds of JSBSim aircraft:
   :mod:`flightsim.jsbsim.export` onto a flat planet and put at a flightsim trim
   point by :class:`flightsim.jsbsim.session.JSBSimSession` (matched atmosphere,
   settled alphadot). The same problem, solved by the other simulator.
-* **JSBSim's stock X15** (:func:`flightsim.jsbsim.stock.stock_x15_plant`): a plant
+* **JSBSim's stock X15** (:func:`flightsim.jsbsim.stock_x15.stock_x15_plant`): a plant
   nobody here wrote, flown in the signal layout of ``aircraft/x15.toml``, with the
-  two edits :func:`flightsim.jsbsim.stock.write_stock_x15` documents (a trimmed
+  two edits :func:`flightsim.jsbsim.stock_x15.write_stock_x15` documents (a trimmed
   stabilizer and a thrust throttleable from zero) so that FGTrim can trim it near
   Parashar's condition.
 * **any other stock model** (:func:`flightsim.jsbsim.stock.stock_plant`, the
@@ -41,7 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from flightsim.closedloop.flight import FlightError, trim_vectors
+from flightsim.closedloop.preflight import FlightError, trim_vectors
 from flightsim.core import dynamics as dyn
 from flightsim.core.aircraft import Aircraft
 from flightsim.core.integrate import envelope_vector
@@ -49,7 +49,8 @@ from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.state import quaternion_from_euler
 from flightsim.core.units import G0_FT_S2
-from flightsim.jsbsim.export import FLAT_PLANET_RADIUS_FT, _safe, export_jsbsim, thrust_property
+from flightsim.jsbsim.export import export_jsbsim
+from flightsim.jsbsim.export_model import FLAT_PLANET_RADIUS_FT, safe_name, thrust_property
 from flightsim.jsbsim.session import HIGH_ORDER, JSBSimSession, _dcm_ned_ecef
 
 #: the largest default JSBSim step, s (each command acts one step late: keep it small)
@@ -467,7 +468,7 @@ def exported_plant(aircraft: str | Path | Aircraft | Params, dt: float = DT_MAX_
     for name, cp in model.controls.items():
         rate = None
         if ac.controls[name].actuator is not None and ac.controls[name].actuator.order == 2:
-            rate = f"fcs/flightsim/{_safe(name)}-actuator-rate"
+            rate = f"fcs/flightsim/{safe_name(name)}-actuator-rate"
         channels[name] = ControlChannel(name, cp.commands[0], 1.0, cp.position, 1.0, cp.state, rate,
                                         tuple(cp.commands[1:]))
     meta = {"model": f"exported {ac.name} ({model.file.name})", "file": str(model.file),

@@ -3,7 +3,7 @@
 :func:`fly_jsbsim` is :func:`flightsim.closedloop.flight.fly` with JSBSim integrating the
 aircraft: the same arguments (trim point, autopilot, command profiles,
 duration, step, measurement noise, linear prediction) and the same
-:class:`~flightsim.closedloop.flight.Flight` record with the same signal names (a
+:class:`~flightsim.closedloop.records.Flight` record with the same signal names (a
 :class:`~flightsim.core.simulate.FlightLog` in the layout of the plant's signal table), so
 metrics, recordings and scripts read both plants alike.
 
@@ -50,21 +50,19 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 from flightsim.autopilots.base import Autopilot
-from flightsim.closedloop.flight import (
-    ST_CONTROLLER,
-    STATUS,
-    Flight,
+from flightsim.closedloop.prediction import predict_linear
+from flightsim.closedloop.preflight import (
     FlightError,
     check_autopilot_call,
-    predict_linear,
     setup_flight,
     steps_per_frame,
-    stop_reason,
     trim_vectors,
 )
 from flightsim.closedloop.profiles import Profile
+from flightsim.closedloop.records import Flight, stop_reason
 from flightsim.core import dynamics as dyn
 from flightsim.core.aircraft import Aircraft
+from flightsim.core.integrate import ST_CONTROLLER, STATUS
 from flightsim.core.params import Params, build
 from flightsim.core.simulate import FlightLog
 from flightsim.core.units import wrap_angle
@@ -130,7 +128,7 @@ def fly_jsbsim(
         period in steps of at most :data:`DT_MAX_DEFAULT` (a plant's own step when a
         plant is given; a different one is refused).
     linear : LinearModel or control.StateSpace, optional
-        A linear plant for the linear prediction (:func:`flightsim.closedloop.flight.predict_linear`).
+        A linear plant for the linear prediction (:func:`flightsim.closedloop.prediction.predict_linear`).
     signals : dict of str to str, optional
         Autopilot name -> signal, as in :func:`~flightsim.closedloop.flight.fly` (``{"p": "p_s"}``).
     path : {"auto", "python"}

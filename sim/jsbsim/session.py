@@ -15,7 +15,7 @@ from flightsim.core.aircraft import Aircraft
 from flightsim.core.atmosphere import us76
 from flightsim.core.params import Params
 from flightsim.core.state import euler_from_quaternion, make_state
-from flightsim.jsbsim.export import JSBSimModel, thrust_property
+from flightsim.jsbsim.export_model import JSBSimModel, thrust_property
 
 #: Adams-Bashforth 4 for all four of JSBSim's integrators
 HIGH_ORDER = (5, 5, 5, 5)

@@ -26,7 +26,7 @@ import control as ct
 import numpy as np
 from flightsim.analysis.linearize import LinearModel
 from flightsim.jsbsim.plant import JSBSimPlant, JSBSimPlantError
-from flightsim.jsbsim.stock import steady, write_state
+from flightsim.jsbsim.stock_start import steady, write_state
 
 #: states a stock linearization can have (p, r in the axes asked)
 STATES = ("V", "alpha", "beta", "p", "q", "r", "phi", "theta")

@@ -18,16 +18,15 @@ import math
 
 import numpy as np
 from flightsim.jsbsim.plant import JSBSimPlant, JSBSimPlantError
-from flightsim.jsbsim.stock import (
+from flightsim.jsbsim.stock_start import (
     ACCELERATIONS,
-    STABILIZER_CM_PER_UNIT,
     STOCK_CMDS,
     STOCK_IC,
-    X15_THRUST_PROPERTY,
     StockTrim,
     steady,
     tank_properties,
 )
+from flightsim.jsbsim.stock_x15 import STABILIZER_CM_PER_UNIT, X15_THRUST_PROPERTY
 
 #: the polish stops when the largest acceleration is at most this (flightsim's trim tolerance)
 TOLERANCE = 1e-10

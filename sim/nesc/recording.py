@@ -1,7 +1,7 @@
 """Rerun recordings of NESC check-cases: our trajectory beside the participants', and the check.
 
 One recording per case (``"NESC case <id>: <title>"``), several cases merged into one file
-(:func:`flightsim.scenario.recording.place_files`). Entities, all on the ``time`` timeline:
+(:func:`flightsim.scenario.join.place_files`). Entities, all on the ``time`` timeline:
 
 ``/check/<signal>``
     The test itself: our deviation from the participants' mean, and the band (plus and
@@ -29,14 +29,10 @@ from flightsim.nesc.comparison import CaseComparison, reference_values, wrap_deg
 from flightsim.nesc.flights import WRAPPED, Trajectory
 from flightsim.recording import RecordingError
 from flightsim.recording.process import temp_folder
-from flightsim.recording.recorder import (
-    DEFAULT_GRPC_URL,
-    TIMELINE,
-    package_versions,
-    viewer_listening,
-)
-from flightsim.recording.view import time_axis
-from flightsim.scenario.recording import place_files
+from flightsim.recording.properties import package_versions
+from flightsim.recording.targets import DEFAULT_GRPC_URL, viewer_listening
+from flightsim.recording.view import TIMELINE, time_axis
+from flightsim.scenario.join import place_files
 
 __all__ = ["GROUPS", "CaseRecordings", "case_blueprint", "case_summary_markdown", "group_of", "record_case",
            "record_cases"]

@@ -74,50 +74,38 @@ Leaving the ``with`` block, normally or by an exception (Ctrl-C included),
 sends what is buffered, records the status and closes the file, so an
 interrupted flight leaves a valid recording of everything up to that moment.
 :meth:`Recorder.log_flight_log` records a whole :class:`~flightsim.core.simulate.FlightLog`,
-:meth:`Recorder.log_closed_loop` / :func:`record_closed_loop` a whole
-:class:`flightsim.closedloop.flight.Flight`.
+:meth:`Recorder.log_closed_loop` / :func:`~flightsim.recording.finished.record_closed_loop` a whole
+:class:`flightsim.closedloop.records.Flight`, both in one call with :mod:`flightsim.recording.finished`.
 """
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import sys
 from collections.abc import Mapping, Sequence
-from datetime import UTC, datetime
-from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from flightsim.recording import RecordingError
-from flightsim.recording.integrity import ENTITY, column_checksum, property_checksum
-from flightsim.recording.layout import FlightLayout, FlightRows, file_sha256, layout_of
+from flightsim.recording.columns import ns, scalar_column, series_lines, strips_column, vector_column
+from flightsim.recording.integrity import ENTITY, column_checksum
+from flightsim.recording.layout import FlightLayout, FlightRows, layout_of
+from flightsim.recording.properties import package_versions, send_properties
+from flightsim.recording.targets import DEFAULT_GRPC_URL, FLUSH_TIMEOUT_S, viewer_listening
 from flightsim.recording.view import (
     STATE_GROUPS,
     TIMELINE,
     aircraft_mesh,
     default_blueprint,
-    flight_summary_markdown,
-    matrix_markdown,
     model_length,
     model_scale,
 )
-from flightsim.validation import check_output, output_file
 
 if TYPE_CHECKING:
     from flightsim.core.params import Params
     from flightsim.core.simulate import FlightLog
-
-__all__ = [
-    "DEFAULT_GRPC_URL", "DISPLAY_MAX_HZ", "FILE_CHUNK_S", "LIVE_CHUNK_S", "MAX_CHUNK_ROWS", "PATH_STRIP_S",
-    "STATE_GROUPS", "TIMELINE", "Recorder", "RecordingError", "add_recording_arguments", "aircraft_mesh",
-    "append_to_recording",
-    "closed_loop_channels", "default_blueprint", "default_recording_path", "file_sha256",
-    "flight_summary_markdown", "matrix_markdown", "package_versions", "record_closed_loop",
-    "record_flight_log", "recording_target", "viewer_listening", "write_flight_log", "write_rrd",
-]
 
 #: series colours (RGB)
 COLORS = {
@@ -134,156 +122,6 @@ DISPLAY_MAX_HZ = 50.0
 MAX_CHUNK_ROWS = 20_000
 #: the flight path goes in strips of this much flight (the 3-D view grows it strip by strip)
 PATH_STRIP_S = 1.0
-DEFAULT_GRPC_URL = "rerun+http://127.0.0.1:9876/proxy"
-#: how long closing waits for the sinks (a viewer that stopped listening), s
-FLUSH_TIMEOUT_S = 30.0
-
-
-def add_recording_arguments(parser) -> None:
-    """Add ``--rrd PATH``, ``--no-rrd``, ``--spawn`` and ``--connect [ADDR]`` to a flight command."""
-    g = parser.add_argument_group("recording (Rerun)")
-    g.add_argument("--rrd", metavar="PATH", type=output_file,
-                   help="write the recording here (default: runs/<name>-<UTC time>.rrd)")
-    g.add_argument("--no-rrd", action="store_true", help="write no recording file")
-    g.add_argument("--spawn", action="store_true", help="open a Rerun viewer and stream the flight to it")
-    g.add_argument("--connect", nargs="?", const="default", metavar="ADDR",
-                   help=f"stream to a running Rerun viewer (default address {DEFAULT_GRPC_URL})")
-
-
-def viewer_listening(url: str, timeout_s: float = 1.0) -> bool:
-    """Whether something accepts connections at a Rerun gRPC address (``rerun+http://host:port/proxy``)."""
-    import socket
-    from urllib.parse import urlparse
-
-    u = urlparse(url.replace("rerun+", "", 1).replace("rerun://", "http://", 1))
-    try:
-        with socket.create_connection((u.hostname or "127.0.0.1", u.port or 9876), timeout=timeout_s):
-            return True
-    except OSError:
-        return False
-
-
-def default_recording_path(name: str, now: datetime | None = None) -> Path:
-    """``runs/<name>-<UTC time>.rrd`` (relative to the working directory)."""
-    now = now or datetime.now(UTC)
-    slug = "".join(ch if ch.isalnum() or ch in "-_." else "-" for ch in name).strip("-") or "flight"
-    return Path("runs") / f"{slug}-{now.strftime('%Y%m%dT%H%M%S')}Z.rrd"
-
-
-def recording_target(args, name: str) -> tuple[Path | None, bool, str | None]:
-    """(file, spawn, connect) asked for by :func:`add_recording_arguments` options.
-
-    Raises
-    ------
-    RecordingError
-        ``--rrd`` and ``--no-rrd`` together.
-    """
-    if getattr(args, "rrd", None) and getattr(args, "no_rrd", False):
-        raise RecordingError("--rrd and --no-rrd: give one of them")
-    path = None if getattr(args, "no_rrd", False) else (
-        Path(args.rrd) if getattr(args, "rrd", None) else default_recording_path(name))
-    if path is not None:  # before anything flies (the default folder, runs/, is made here)
-        check_output(path, "--rrd", error=RecordingError) if getattr(args, "rrd", None) else check_output(
-            path.parent, "the recording folder", folder=True, error=RecordingError)
-    return path, bool(getattr(args, "spawn", False)), getattr(args, "connect", None)
-
-
-def _ns(t: np.ndarray) -> np.ndarray:
-    """Times in s to int64 nanoseconds (rounded; Rerun itself truncates floats)."""
-    return np.rint(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
-
-
-@functools.cache
-def package_versions() -> dict[str, str]:
-    """Versions of Python and of the packages a flight's numbers depend on."""
-    out = {"python": sys.version.split()[0]}
-    for mod, dist in (("flightsim", "flightsim"), ("numpy", "numpy"), ("scipy", "scipy"), ("numba", "numba"),
-                      ("control", "control"), ("slycot", "slycot"), ("rerun", "rerun-sdk")):
-        v = getattr(sys.modules.get(mod), "__version__", None)  # imported already: no metadata scan
-        if v is None:
-            try:
-                v = metadata.version(dist)
-            except metadata.PackageNotFoundError:
-                v = "not installed"
-        out[dist] = str(v)
-    return dict(out)
-
-
-class _Arrow:
-    """A ready Arrow array as a component batch (Rerun's ``ComponentBatchLike`` protocol)."""
-
-    def __init__(self, array):
-        self._array = array
-
-    def as_arrow_array(self):
-        return self._array
-
-
-@functools.cache
-def _arrow_types() -> dict:
-    """Rerun's own Arrow types of a 3-vector, a quaternion and a line strip (read off its converters)."""
-    import rerun as rr
-
-    c = rr.components
-    return {3: c.Translation3DBatch([[0.0, 0.0, 0.0]]).as_arrow_array().type,
-            4: c.RotationQuatBatch([[0.0, 0.0, 0.0, 1.0]]).as_arrow_array().type,
-            "strip": c.LineStrip3DBatch([[[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]]).as_arrow_array().type}
-
-
-def _scalar_column(values: np.ndarray):
-    """A ``Scalars`` column, one row per row of ``values``, straight from the numpy buffer, with
-    its row lengths and flat values (for its checksum, :mod:`flightsim.recording.integrity`).
-
-    ``rr.Scalars.columns`` copies and re-partitions its input in Python (~2 ms per
-    24,000 x 17 array); this wraps the contiguous buffer as Arrow without a copy.
-    """
-    import pyarrow as pa
-    import rerun as rr
-
-    v = np.ascontiguousarray(values, dtype=np.float64)
-    n = v.shape[0]
-    k = v.size // n if n else 1
-    flat = v.reshape(-1)
-    return (rr.ComponentColumn(rr.Scalars.descriptor_scalars(), _Arrow(pa.array(flat)),
-                               offsets=np.arange(0, n * k + 1, k, dtype=np.int32)),
-            np.full(n, k, dtype=np.int64), flat)
-
-
-def _vector_column(descriptor, values: np.ndarray):
-    """A column of fixed-size float32 vectors (translations, quaternions), one per row (with its
-    row lengths and flat values, as :func:`_scalar_column`)."""
-    import pyarrow as pa
-    import rerun as rr
-
-    v = np.ascontiguousarray(values, dtype=np.float32)
-    flat = v.reshape(-1)
-    arr = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=_arrow_types()[v.shape[1]])
-    return rr.ComponentColumn(descriptor, _Arrow(arr)), np.full(v.shape[0], v.shape[1], dtype=np.int64), flat
-
-
-def _strips_column(strips: list[np.ndarray]):
-    """A ``LineStrips3D`` column with one strip per row (with its row lengths and flat values,
-    as :func:`_scalar_column`)."""
-    import pyarrow as pa
-    import rerun as rr
-
-    pts = np.ascontiguousarray(np.vstack(strips), dtype=np.float32)
-    flat = pts.reshape(-1)
-    t = _arrow_types()["strip"]
-    inner = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=t.value_type)
-    sizes = np.array([len(s) for s in strips], dtype=np.int64)
-    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int32)
-    arr = pa.ListArray.from_arrays(pa.array(off), inner, type=t)
-    return rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), _Arrow(arr)), 3 * sizes, flat
-
-
-@functools.lru_cache(maxsize=512)
-def _series_lines(names, colors, widths):
-    """A ``SeriesLines`` style, built once per process (its Arrow conversion costs ~0.2 ms)."""
-    import rerun as rr
-
-    kw = {k: list(v) for k, v in (("names", names), ("colors", colors), ("widths", widths)) if v is not None}
-    return rr.SeriesLines(**kw)
 
 
 class Recorder:
@@ -455,7 +293,7 @@ class Recorder:
         self._style(entity, names, colors, widths)
 
     def _style(self, entity: str, names, colors, widths=None) -> None:
-        self._rec.log(entity, _series_lines(None if names is None else tuple(names),
+        self._rec.log(entity, series_lines(None if names is None else tuple(names),
                                             None if colors is None else tuple(colors),
                                             None if widths is None else tuple(widths)), static=True)
 
@@ -483,7 +321,7 @@ class Recorder:
     def set_properties(self, props: Mapping[str, Any]) -> None:
         """Send recording properties under ``flightsim`` (str, numbers, lists; dicts as JSON)."""
         self._need_open()
-        _send_properties(self._rec, props)
+        send_properties(self._rec, props)
 
     def log_summary_markdown(self, text: str) -> None:
         """Set the ``/summary`` markdown document (replaces an earlier one)."""
@@ -542,17 +380,17 @@ class Recorder:
     def _send(self, t, X, Y, U) -> None:
         import rerun as rr
 
-        t_ns = _ns(t)
+        t_ns = ns(t)
         if self._origin is None:
             self._origin = self._layout.ned(X[:1])[0].copy()
             self._t0_ns = int(t_ns[0])
             self._log_model(rr)
         if self._dt_ns is None and t.size > 1:
             self._dt_ns = int(t_ns[1] - t_ns[0])
-        self._columns(rr, "log/states", t_ns, _scalar_column(X))
+        self._columns(rr, "log/states", t_ns, scalar_column(X))
         if self.outputs:
-            self._columns(rr, "log/outputs", t_ns, _scalar_column(Y))
-        self._columns(rr, "log/inputs", t_ns, _scalar_column(U))
+            self._columns(rr, "log/outputs", t_ns, scalar_column(Y))
+        self._columns(rr, "log/inputs", t_ns, scalar_column(U))
         keep = self._display_mask(t_ns)
         self._last = (t[-1:], X[-1:], Y[-1:], U[-1:], bool(keep[-1]))
         if keep.all():
@@ -600,7 +438,7 @@ class Recorder:
         p = self._layout
 
         def send(entity, values):
-            self._columns(rr, entity, t_ns, _scalar_column(values))
+            self._columns(rr, entity, t_ns, scalar_column(values))
 
         yi = p.yidx
         for entity, names, deg, _labels, _unit in STATE_GROUPS:
@@ -612,8 +450,8 @@ class Recorder:
         si = p.sidx
         pos = p.ned(X) - self._origin
         quat = X[:, [si["q1"], si["q2"], si["q3"], si["q0"]]]  # xyzw: NED->body quaternion
-        rot = _vector_column(rr.Transform3D.descriptor_quaternion(), quat)
-        trans = _vector_column(rr.Transform3D.descriptor_translation(), pos)
+        rot = vector_column(rr.Transform3D.descriptor_quaternion(), quat)
+        trans = vector_column(rr.Transform3D.descriptor_translation(), pos)
         self._columns(rr, "world/aircraft", t_ns, trans, rot)
         self._columns(rr, "attitude/aircraft", t_ns, rot)
         self._send_path(rr, t, pos)
@@ -631,7 +469,7 @@ class Recorder:
             self._pending = None
         if t.size == 0:
             return
-        seg = (_ns(t) - self._t0_ns) // int(round(PATH_STRIP_S * 1e9))
+        seg = (ns(t) - self._t0_ns) // int(round(PATH_STRIP_S * 1e9))
         ends = np.flatnonzero(np.diff(seg))
         if final:
             ends = np.append(ends, t.size - 1)
@@ -646,7 +484,7 @@ class Recorder:
             prev, start = pos[e], e + 1
         self._last_point = prev.copy()
         times = t[ends]
-        self._columns(rr, "world/path", _ns(times), _strips_column(strips))
+        self._columns(rr, "world/path", ns(times), strips_column(strips))
         self._send_limits(rr, times)
 
     def _send_limits(self, rr, times) -> None:
@@ -655,12 +493,12 @@ class Recorder:
         if not self._limits_started:
             times = np.concatenate([[self._t0_ns / 1e9], times])
             self._limits_started = True
-        t_ns = _ns(times)
+        t_ns = ns(times)
         for c in p.input_names:
             ctl = p.controls[c]
             lim = np.array([ctl.min, ctl.max])
             lim = np.degrees(lim) if ctl.kind == "surface" else lim
-            self._columns(rr, f"controls/{c}/limits", t_ns, _scalar_column(np.tile(lim, (len(times), 1))))
+            self._columns(rr, f"controls/{c}/limits", t_ns, scalar_column(np.tile(lim, (len(times), 1))))
 
     def log_series(self, entity: str, t: np.ndarray, values: np.ndarray) -> None:
         """Any time history: ``values`` one row per time (one or more series), sent as one column."""
@@ -671,7 +509,7 @@ class Recorder:
         v = np.asarray(values, dtype=np.float64)
         if v.shape[0] != t.size:
             raise RecordingError(f"log_series {entity}: {v.shape[0]} rows of values for {t.size} times")
-        self._columns(rr, entity, _ns(t), _scalar_column(v.reshape(t.size, -1)))
+        self._columns(rr, entity, ns(t), scalar_column(v.reshape(t.size, -1)))
         self._send_checksums()
 
     def log_channel(self, name: str, t: np.ndarray, *, command=None, nonlinear=None, linear=None,
@@ -689,11 +527,11 @@ class Recorder:
         f = np.degrees if self._channels[name].startswith("rad") else np.asarray
         t = np.asarray(t, dtype=np.float64)
         keep = slice(None)
-        t_ns = _ns(t)
+        t_ns = ns(t)
         if self._dt_ns is not None and t.size > 1 and int(t_ns[1] - t_ns[0]) == self._dt_ns:
             keep = self._display_mask(t_ns)  # at the flight log's step: shown like the flight state
             if final is None:
-                final = self._last is not None and t.size > 0 and t_ns[-1] == _ns(self._last[0])[0]
+                final = self._last is not None and t.size > 0 and t_ns[-1] == ns(self._last[0])[0]
             if t.size and not keep[-1] and final:
                 keep[-1] = True  # ... including the flight's last row
         for kind, v in (("command", command), ("nonlinear", nonlinear), ("linear", linear)):
@@ -701,7 +539,7 @@ class Recorder:
                 self.log_series(f"channels/{name}/{kind}", t[keep], f(np.asarray(v, dtype=np.float64))[keep])
 
     def log_closed_loop(self, flight) -> None:
-        """Record a whole closed-loop flight (a :class:`flightsim.closedloop.flight.Flight`).
+        """Record a whole closed-loop flight (a :class:`flightsim.closedloop.records.Flight`).
 
         The flight log goes in chunks; per commanded channel, the command, the
         nonlinear response and (when the flight has one) the linear prediction,
@@ -730,7 +568,7 @@ class Recorder:
             self.flush_buffer()
             if self._last is not None and not self._last[-1]:  # the plots end where the flight did
                 t, X, Y, U, _ = self._last
-                self._send_display(rr, t, _ns(t), X, Y, U)
+                self._send_display(rr, t, ns(t), X, Y, U)
             if self._pending is not None:
                 self._send_path(rr, np.empty(0), np.empty((0, 3)), final=True)
         finally:
@@ -758,52 +596,6 @@ class Recorder:
         self.close(exit_status(exc_type, exc))
 
 
-def _send_properties(rec, props: Mapping[str, Any]) -> None:
-    """Recording properties under ``flightsim``: str, numbers, lists; dicts as JSON, booleans as
-    ``"true"``/``"false"``, None as ``""``; and their checksums (:mod:`flightsim.recording.integrity`)."""
-    import rerun as rr
-
-    values = {}
-    for k, v in props.items():
-        if isinstance(v, dict):
-            v = json.dumps(v, default=float)
-        elif isinstance(v, np.ndarray):
-            v = v.tolist()
-        elif isinstance(v, bool):
-            v = str(v).lower()
-        elif v is None:
-            v = ""
-        values[k] = v
-    rec.send_property("flightsim", rr.AnyValues(**values))
-    # each one's checksum beside it (the later ones win, as the properties do)
-    rec.log(ENTITY[1:], rr.AnyValues(**{f"p_{k}": str(property_checksum(v)) for k, v in values.items()}),
-            static=True)
-
-
-def append_to_recording(path: str | Path, recording_id: str, *, summary: str | None = None,
-                        properties: Mapping[str, Any] | None = None,
-                        application_id: str = "flightsim") -> Path:
-    """Write more of a closed recording to a file of its own: the summary and the properties a
-    run knows only at its end (its verdict), for flights closed as soon as they were written.
-
-    The file holds the same recording (``recording_id``); joined with the flight's own file
-    (``rerun rrd filter``/``merge``, see :func:`flightsim.scenario.recording.merge_recordings`)
-    it is one recording whose summary and properties are these (the later ones win).
-    """
-    import rerun as rr
-
-    path = Path(path)
-    rec = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False)
-    rec.set_sinks(rr.FileSink(str(path)))
-    if summary is not None:
-        rec.log("summary", rr.TextDocument(summary, media_type=rr.MediaType.MARKDOWN), static=True)
-    if properties:
-        _send_properties(rec, properties)
-    rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
-    rec.disconnect()
-    return path
-
-
 def exit_status(exc_type, exc) -> str | None:
     """The status a recording closes with when its ``with`` block ends (None: as it is)."""
     if exc_type is None:
@@ -811,95 +603,3 @@ def exit_status(exc_type, exc) -> str | None:
     if issubclass(exc_type, KeyboardInterrupt):
         return "interrupted (Ctrl-C)"
     return f"stopped by {exc_type.__name__}: {exc}"
-
-
-def closed_loop_channels(flight) -> dict[str, str]:
-    """``{command name: unit}`` of a closed-loop flight, for :meth:`Recorder.begin`."""
-    units = flight.log.units()
-    out = {}
-    for name in flight.commands:
-        sig = flight.signals.get(name, name)
-        out[name] = units.get(sig, "rad/s" if sig in ("p_s", "r_s") else "1")
-    return out
-
-
-def write_rrd(log: FlightLog, path: str | Path, application_id: str = "flightsim",
-              properties: dict | None = None) -> Path:
-    """Write a flight log to a Rerun recording file.
-
-    Parameters
-    ----------
-    log : FlightLog
-    path : str or Path
-        The ``.rrd`` file to write (its folder is created).
-    application_id : str
-        Rerun application id.
-    properties : dict, optional
-        Extra facts stored as recording properties (see the module docstring).
-
-    Returns
-    -------
-    Path
-    """
-    path = Path(path)
-    record_flight_log(log, path, application_id=application_id, properties=properties)
-    return path
-
-
-def record_flight_log(log: FlightLog | FlightRows, path: str | Path | None = None, *, spawn: bool = False,
-                      connect: str | None = None, application_id: str = "flightsim",
-                      properties: Mapping[str, Any] | None = None, summary: str | None = None,
-                      name: str | None = None) -> Recorder:
-    """Record a finished open-loop flight (file, spawned viewer and/or running viewer).
-
-    The summary defaults to :func:`flight_summary_markdown` (of a ``FlightLog``: rows alone
-    do not know the aircraft well enough to write it). Returns the closed recorder.
-    """
-    props = {"dt": float(log.meta.get("dt", 0.0)), "duration": float(log.meta.get("duration", 0.0)),
-             "integrator": str(log.meta.get("integrator", "")), "x0": log.X[0], "u0": log.U[0]}
-    props.update(properties or {})
-    model = log.layout if isinstance(log, FlightRows) else log.params
-    lay = layout_of(model)
-    if summary is None:
-        if isinstance(log, FlightRows):
-            raise RecordingError("record_flight_log: flight rows need their summary given")
-        summary = flight_summary_markdown(log)
-    rec = Recorder(path, spawn=spawn, connect=connect, application_id=application_id,
-                   name=name or f"{lay.aircraft} open-loop")
-    with rec:
-        ned = lay.ned(log.X)
-        rec.begin(model, properties=props, path_ned=ned - ned[0], summary=summary)
-        rec.log_flight_log(log)
-        rec.status = log.status
-    return rec
-
-
-def write_flight_log(log: FlightLog | FlightRows, path: str, properties: dict[str, Any], name: str,
-                     summary: str | None = None) -> None:
-    """:func:`record_flight_log` to a file, returning nothing: the recording process runs it
-    (on rows and a summary made here: it does not import the dynamics), and its reply must pickle."""
-    record_flight_log(log, path, properties=properties, name=name, summary=summary)
-
-
-def record_closed_loop(flight, path: str | Path | None = None, *, spawn: bool = False,
-                       connect: str | None = None, application_id: str = "flightsim",
-                       properties: Mapping[str, Any] | None = None, summary: str | None = None,
-                       name: str | None = None) -> Recorder:
-    """Record a finished closed-loop flight (a :class:`flightsim.closedloop.flight.Flight`) in one call.
-
-    ``properties`` should hold what re-flies it (``kind``, ``replay_entry``, its
-    arguments, ``seed``; see the module docstring). Returns the closed recorder.
-    """
-    log = flight.log
-    props = {"dt": float(log.meta.get("dt", flight.meta.get("dt", 0.0))), "x0": log.X[0], "u0": log.U[0],
-             "seed": str(flight.meta.get("seed", ""))}
-    props.update(properties or {})
-    ned = layout_of(log.params).ned(log.X)
-    rec = Recorder(path, spawn=spawn, connect=connect, application_id=application_id,
-                   name=name or f"{log.params.aircraft.name} closed loop")
-    with rec:
-        rec.begin(log.params, channels=closed_loop_channels(flight), properties=props, path_ned=ned - ned[0],
-                  summary=summary if summary is not None else flight_summary_markdown(log))
-        rec.log_closed_loop(flight)
-        rec.status = flight.reason
-    return rec

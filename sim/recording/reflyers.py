@@ -4,7 +4,7 @@ A recording names its re-flyer in its ``replay_entry`` property; the name is loo
 never imported: a recording is data, and replaying it runs no code it names (a module path, a
 scenario script), only the registered re-flyers on the arguments it recorded. Each producer
 registers its own at import (``simulate`` in :mod:`flightsim.cli.simulate`, ``scenario`` in
-:mod:`flightsim.scenario.recording`, ``inputs`` in :mod:`flightsim.recording.replay_inputs`).
+:mod:`flightsim.scenario.refly`, ``inputs`` in :mod:`flightsim.recording.replay_inputs`).
 Standard library only: a command registers its re-flyer without importing the simulator.
 """
 

@@ -30,8 +30,8 @@ from flightsim.recording import compat as rerun_compat
 from flightsim.recording.integrity import ENTITY as INTEGRITY
 from flightsim.recording.integrity import verify
 from flightsim.recording.process import RecordingProcess
-from flightsim.recording.recorder import TIMELINE
 from flightsim.recording.reflyers import UnknownReflyer, reflyer
+from flightsim.recording.view import TIMELINE
 from flightsim.validation import check_recording_file
 
 #: properties that hold lists (every other property value is a scalar)

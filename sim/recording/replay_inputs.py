@@ -39,14 +39,10 @@ from flightsim.core.simulate import FlightLog, simulate
 from flightsim.core.state import make_state, set_auxiliary_states
 from flightsim.core.units import DEG, wrap_angle
 from flightsim.recording import RecordingError
-from flightsim.recording.recorder import (
-    COLORS,
-    STATE_GROUPS,
-    Recorder,
-    file_sha256,
-    flight_summary_markdown,
-)
+from flightsim.recording.layout import file_sha256
+from flightsim.recording.recorder import COLORS, Recorder
 from flightsim.recording.reflyers import register_reflyer
+from flightsim.recording.view import STATE_GROUPS, flight_summary_markdown
 from flightsim.validation import did_you_mean, read_csv_table
 
 #: JSBSim property -> (flightsim signal, factor to internal units)

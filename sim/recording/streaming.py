@@ -34,12 +34,8 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from flightsim.recording import RecordingError
-from flightsim.recording.recorder import (
-    DEFAULT_GRPC_URL,
-    Recorder,
-    exit_status,
-    viewer_listening,
-)
+from flightsim.recording.recorder import Recorder, exit_status
+from flightsim.recording.targets import DEFAULT_GRPC_URL, viewer_listening
 
 __all__ = ["FILE_CHUNK_S", "LIVE_CHUNK_S", "PACED_CHUNK_S", "BackgroundRecorder", "FlightStream", "Pacer",
            "channels_of", "live_runner"]
@@ -197,7 +193,7 @@ class FlightStream:
         Already begun, with the flight's channels (:func:`channels_of`).
     baseline : Flight, optional
         Channels are recorded relative to this flight's response (a scenario's
-        unperturbed flight), as :func:`flightsim.scenario.recording.write_recording` does.
+        unperturbed flight), as :func:`flightsim.scenario.jobs.recording_job` does.
     pace : callable, optional
         Called with the chunk's last time (a :class:`Pacer`, to watch in real time).
     """

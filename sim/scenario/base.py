@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from flightsim.recording.recorder import add_recording_arguments, default_recording_path
+from flightsim.recording.targets import add_recording_arguments, default_recording_path
 from flightsim.scenario.plant import add_plant_option, select_plant
 from flightsim.scenario.results import ScenarioError, ScenarioResult
 from flightsim.validation import check_output, check_outputs, output_folder
@@ -213,7 +213,7 @@ class Scenario:
         """:meth:`run`, timed, its recording written; an exception becomes the result's error.
 
         A recording to a file only is written by a second process
-        (:class:`flightsim.scenario.recording.RecordingProcess`; the one the command line
+        (:class:`flightsim.recording.process.RecordingProcess`; the one the command line
         started before importing the scenario, or one started now), which imports Rerun and
         writes each flight the scenario records while this process flies on. A run that stops
         (an error, Ctrl-C) still leaves the recording of the flights it flew.
@@ -224,11 +224,12 @@ class Scenario:
         recording = None
         if options.records:
             # lazy: scenario.recording builds on this module's types (it imports it back)
-            from flightsim.scenario import recording as sr
+            from flightsim.recording.process import start_process, take_prestarted
+            from flightsim.scenario.recording import RunRecording
 
             if options.rrd is not None and not options.live:  # else (or None) written here
-                process = sr.take_prestarted() or sr.start_process()
-            recording = sr.RunRecording(self.name, options, process)
+                process = take_prestarted() or start_process()
+            recording = RunRecording(self.name, options, process)
         self._recording = recording
         try:
             result = self._execute(options, t0)

@@ -4,7 +4,7 @@ For ``flightsim fly``: :func:`add_plant_option` adds the option to a parser and
 :func:`select_plant` turns the parsed choice into the runner to call, a function
 with the call of :func:`flightsim.closedloop.flight.fly` (aircraft or plant, trim point,
 autopilot, command profiles, duration, step, keywords) that returns a
-:class:`~flightsim.closedloop.flight.Flight`:
+:class:`~flightsim.closedloop.records.Flight`:
 
 * ``nonlinear`` (the default): :func:`flightsim.closedloop.flight.fly`, our equations of motion;
 * ``jsbsim``: :func:`flightsim.jsbsim.runner.fly_jsbsim`, the aircraft exported to

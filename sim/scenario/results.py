@@ -109,7 +109,7 @@ class RecordedFlight:
     ----------
     label : str
         Its name in the recording, e.g. ``"phi step, 1 deg"``.
-    flight : flightsim.closedloop.flight.Flight
+    flight : flightsim.closedloop.records.Flight
     channels : dict of str to str
         Controlled channel -> unit of its values (``"rad"`` shows in deg).
     baseline : Flight or None
