@@ -42,8 +42,8 @@ def scalar_column(values: np.ndarray):
     """A ``Scalars`` column, one row per row of ``values``, straight from the numpy buffer, with
     its row lengths and flat values (for its checksum, :mod:`flightsim.recording.integrity`).
 
-    ``rr.Scalars.columns`` copies and re-partitions its input in Python (~2 ms per
-    24,000 x 17 array); this wraps the contiguous buffer as Arrow without a copy.
+    ``rr.Scalars.columns`` copies and re-partitions its input in Python; this wraps the
+    contiguous buffer as Arrow without a copy.
     """
     import pyarrow as pa
     import rerun as rr
@@ -87,7 +87,7 @@ def strips_column(strips: list[np.ndarray]):
 
 @functools.lru_cache(maxsize=512)
 def series_lines(names, colors, widths):
-    """A ``SeriesLines`` style, built once per process (its Arrow conversion costs ~0.2 ms)."""
+    """A ``SeriesLines`` style, built once per process (its Arrow conversion is not free)."""
     import rerun as rr
 
     kw = {k: list(v) for k, v in (("names", names), ("colors", colors), ("widths", widths)) if v is not None}

@@ -3,8 +3,8 @@
 Every flight can go to a Rerun recording: a ``.rrd`` file, a viewer spawned for
 it, a viewer already running (gRPC), or several of these at once. Data are sent
 in columns (``send_columns`` over many rows at a time, the numpy buffers wrapped
-as Arrow without copies): a per-sample ``rr.log`` costs tens of microseconds, a
-column costs about that per *chunk*. How it looks (the blueprint, the aircraft
+as Arrow without copies, :mod:`flightsim.recording.columns`): what a per-sample ``rr.log``
+costs per row, a column costs per *chunk*. How it looks (the blueprint, the aircraft
 model) is :mod:`flightsim.recording.view`; reading back and replay are
 :mod:`flightsim.recording.replay`.
 

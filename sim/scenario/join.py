@@ -122,8 +122,8 @@ def merge_recordings(files: Sequence[Path], target: Path) -> bool:
 
     Rerun files cannot simply be concatenated (each ends with a footer that indexes it).
     ``rerun rrd filter`` with nothing to filter out reads them all and writes every message
-    to one file as it is, without re-chunking: about 30 % quicker than ``rerun rrd merge``
-    (which compacts the chunks as well), the one used when it fails. Returns False when the
+    to one file as it is, without re-chunking: quicker than ``rerun rrd merge`` (which
+    compacts the chunks as well), the one used when it fails. Returns False when the
     ``rerun`` tool is not available or both fail (the files are then left as they are).
     """
     cmd = rerun_command()
