@@ -14,16 +14,8 @@ import numpy as np
 import pytest
 from flightsim.core.model import aircraft_dir
 from flightsim.daveml.parse import load_daveml
-from flightsim.daveml.tape import (
-    H_DBASE,
-    H_SIZE,
-    Tape,
-    TapeError,
-    TapePart,
-    compile_tape,
-    required_inputs,
-    run_tape,
-)
+from flightsim.daveml.tape import Tape, TapeError, TapePart, compile_tape, required_inputs
+from flightsim.daveml.tape_run import H_DBASE, H_SIZE, run_tape
 
 NESC = aircraft_dir() / "nesc"
 AERO_OUT = ["aeroBodyForceCoefficient_X", "aeroBodyForceCoefficient_Y", "aeroBodyForceCoefficient_Z",

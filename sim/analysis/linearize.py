@@ -73,6 +73,7 @@ from flightsim.core import dynamics as dyn
 from flightsim.core.earth import navigation_rate_ned, radii_of_curvature
 from flightsim.core.params import Params
 from flightsim.core.state import dcm_from_quaternion, quaternion_from_euler
+from flightsim.daveml.complex_math import atan2_array
 
 #: named state sets: (states, default axes)
 STATE_SETS: dict[str, tuple[tuple[str, ...], str]] = {
@@ -105,13 +106,6 @@ G_PARASHAR = 32.2
 
 class LinearizationError(ValueError):
     """A linearization request that cannot be honoured (unknown name, invalid coordinates...)."""
-
-
-def _catan2(y, x):
-    """atan2 that keeps the complex step (branch chosen on the real parts)."""
-    xr = np.real(x)
-    yr = np.real(y)
-    return np.arctan(y / x) + np.where(xr < 0, np.where(yr >= 0, np.pi, -np.pi), 0.0)
 
 
 def _canonical(name: str) -> str:
@@ -252,7 +246,7 @@ class _Map:
         vb = self._earth_velocity_body(vel, phi, theta, psi)
         cbn = dcm_from_quaternion(quaternion_from_euler(phi, theta, psi))
         vn = np.einsum("jik,jk->ik", cbn, vb)
-        return _catan2(-vn[2], np.sqrt(vn[0] ** 2 + vn[1] ** 2))
+        return atan2_array(-vn[2], np.sqrt(vn[0] ** 2 + vn[1] ** 2))
 
     def _theta_from_gamma(self, c, vel):
         """Pitch angle giving flight-path angle c['gamma'] (complex-safe, exact)."""
@@ -263,7 +257,7 @@ class _Map:
         vmag = np.sqrt(vb[0] ** 2 + vb[1] ** 2 + vb[2] ** 2)
         a = vb[0] / vmag
         b = (vb[1] * np.sin(phi) + vb[2] * np.cos(phi)) / vmag
-        theta = _catan2(b, a) + np.arcsin(np.sin(gam) / np.sqrt(a * a + b * b))
+        theta = atan2_array(b, a) + np.arcsin(np.sin(gam) / np.sqrt(a * a + b * b))
         if self.velocity == "air" and np.any(self.wind):
             # the wind turns with the attitude: a fixed-point correction whose fixed point is the
             # exact (complex-analytic) root; the slope only sets the convergence rate
@@ -284,7 +278,7 @@ class _Map:
             cbn = dcm_from_quaternion(quaternion_from_euler(coords["phi"], coords["theta"],
                                                             coords["psi"]))
             vb = vb - np.einsum("ijk,j->ik", cbn, self.wind)
-        return _catan2(vb[2], vb[0])
+        return atan2_array(vb[2], vb[0])
 
     # -- inverse: coordinate values and rates from (x, xdot, y)
     def coordinates(self, X, XD, Y) -> tuple[dict, dict]:

@@ -66,7 +66,7 @@ from flightsim.core import signals as sg
 from flightsim.core.atmosphere import us76
 from flightsim.core.earth import geodetic_kernel, gravitation_kernel
 from flightsim.daveml.complex_math import atan2 as _atan2
-from flightsim.daveml.tape import H_NIN, H_NOUT, H_NREG, H_SIZE, run_tape
+from flightsim.daveml.tape_run import H_NIN, H_NOUT, H_NREG, H_SIZE, run_tape
 from flightsim.jit import numba
 
 # --- the kernel's indices: plain ints, derived from the layout tables of flightsim.core.signals

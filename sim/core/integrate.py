@@ -88,10 +88,26 @@ def make_work(nx, ny):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
+def rk4_stage(x, k, h, out):
+    """``out = x + h k``: the trial state of an RK4 stage."""
+    for i in range(x.shape[0]):
+        out[i] = x[i] + h * k[i]
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def rk4_finish(x, k1, k2, k3, k4, dt):
+    """``x += dt/6 (k1 + 2 k2 + 2 k3 + k4)`` in place, then the attitude quaternion renormalised."""
+    for i in range(x.shape[0]):
+        x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    _normalize_quaternion(x)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def rk4_step(t, x, u, dt, model, y, work):
     """One RK4 step in place on ``x``; ``y`` receives the outputs at the step's start.
 
-    ``work`` is scratch from :func:`make_work`.
+    ``work`` is scratch from :func:`make_work`. The stages are :func:`rk4_stage` and
+    :func:`rk4_finish`, which Python-side integrators (the NESC external-force path) share.
     """
     nx = x.shape[0]
     k1 = work[0, :nx]
@@ -102,18 +118,13 @@ def rk4_step(t, x, u, dt, model, y, work):
     ys = work[5, : y.shape[0]]
     cw = work[6]
     dyn.evaluate(t, x, u, model, k1, y, cw)
-    for i in range(nx):
-        xt[i] = x[i] + 0.5 * dt * k1[i]
+    rk4_stage(x, k1, 0.5 * dt, xt)
     dyn.evaluate(t + 0.5 * dt, xt, u, model, k2, ys, cw)
-    for i in range(nx):
-        xt[i] = x[i] + 0.5 * dt * k2[i]
+    rk4_stage(x, k2, 0.5 * dt, xt)
     dyn.evaluate(t + 0.5 * dt, xt, u, model, k3, ys, cw)
-    for i in range(nx):
-        xt[i] = x[i] + dt * k3[i]
+    rk4_stage(x, k3, dt, xt)
     dyn.evaluate(t + dt, xt, u, model, k4, ys, cw)
-    for i in range(nx):
-        x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    _normalize_quaternion(x)
+    rk4_finish(x, k1, k2, k3, k4, dt)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)

@@ -18,7 +18,7 @@ from flightsim.core.atmosphere import RHO_SL_SLUG_FT3
 from flightsim.core.earth import PLANETS, Planet, PlanetError
 from flightsim.core.signals import PLANET_RIGID_STATES, RIGID_STATES, Signal
 from flightsim.core.units import G0_FT_S2
-from flightsim.daveml.tape import H_NREG
+from flightsim.daveml.tape_run import H_NREG
 from flightsim.jit import typed
 
 #: planet names an :class:`Environment` accepts

@@ -7,10 +7,12 @@ away from its cut so that the imaginary part carries the derivative.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from flightsim.jit import numba
 
-__all__ = ["atan2"]
+__all__ = ["atan2", "atan2_array"]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -29,3 +31,14 @@ def atan2(y, x):
     if yr < 0.0:
         return -0.5 * np.pi - np.arctan(x / y)
     return 0.0 * x
+
+
+@functools.cache
+def _atan2_ufunc():
+    return numba.vectorize(["float64(float64, float64)", "complex128(complex128, complex128)"],
+                           cache=True)(atan2.py_func)
+
+
+def atan2_array(y, x):
+    """:func:`atan2` elementwise over numpy arrays, from Python (a ufunc compiled on first use)."""
+    return _atan2_ufunc()(y, x)

@@ -42,11 +42,8 @@ from flightsim.daveml.elements import (
     StaticShot,
     VariableDef,
 )
-from flightsim.daveml.mathml import (
-    compile_expression,
-    compile_table_lookup,
-    references,
-)
+from flightsim.daveml.mathml import compile_expression, references
+from flightsim.daveml.table_lookup import compile_table_lookup
 
 
 def _limited(f: Callable[[Sequence[Any]], Any], lo: float | None, hi: float | None,

@@ -33,15 +33,9 @@ from flightsim.daveml.elements import (
     VariableDef,
 )
 from flightsim.daveml.evaluate import DaveMLModel
-from flightsim.daveml.mathml import (
-    EXTRAPOLATIONS,
-    INTERPOLATIONS,
-    MathMLError,
-    constant_fault,
-    parse_math,
-    references,
-)
+from flightsim.daveml.mathml import MathMLError, constant_fault, parse_math, references
 from flightsim.daveml.safe_xml import parse_xml_safely
+from flightsim.daveml.table_lookup import EXTRAPOLATIONS, INTERPOLATIONS
 from flightsim.validation import MAX_XML_BYTES
 
 __all__ = ["load_daveml"]

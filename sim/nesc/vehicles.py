@@ -190,44 +190,50 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
     u0 = np.zeros(nu)
     fe = slice(dyn.P_FEXT, dyn.P_FEXT + 6)
 
-    def f(t: float, x: np.ndarray, z: np.ndarray):
+    nz = len(model.aux0)
+
+    def f(t: float, s: np.ndarray, sd: np.ndarray):
+        """The stacked derivative (state, then the model's extra states) into ``sd``."""
+        x, z = s[:nx], s[nx:]
         pf[fe] = 0.0
         dyn.evaluate(t, x, u0, packed, xd, y, cw)
         u, fm, zd, rec = model(t, y, z)
         pf[fe] = fm
         u = np.asarray(u, dtype=float)
         dyn.evaluate(t, x, u, packed, xd, y, cw)
-        return xd.copy(), np.asarray(zd, dtype=float), y.copy(), u, rec
+        sd[:nx] = xd
+        sd[nx:] = zd
+        return y.copy(), u, rec
 
     nlog = n // every + 1
     X = np.empty((nlog, nx))
     Y = np.empty((nlog, ny))
     U = np.empty((nlog, nu))
-    Z = np.empty((nlog, len(model.aux0)))
+    Z = np.empty((nlog, nz))
     R = np.empty((nlog, len(model.record_names)))
-    x = np.array(x0, dtype=float)
-    z = np.array(model.aux0, dtype=float)
+    s = np.concatenate([np.asarray(x0, dtype=float), np.asarray(model.aux0, dtype=float)])
+    k1, k2, k3, k4, st = (np.empty_like(s) for _ in range(5))
     status = 0
     rows = 0
     k = 0
-    for k in range(n + 1):
+    for k in range(n + 1):  # RK4 by the compiled kernels' own stages (integrate.rk4_stage/finish)
         t = k * dt
-        k1, z1, yk, uk, rec = f(t, x, z)
+        yk, uk, rec = f(t, s, k1)
         if k % every == 0:
-            X[rows], Y[rows], U[rows], Z[rows], R[rows] = x, yk, uk, z, rec
+            X[rows], Y[rows], U[rows], Z[rows], R[rows] = s[:nx], yk, uk, s[nx:], rec
             rows += 1
-            status = integrate.check(x, yk, env)
+            status = integrate.check(s[:nx], yk, env)
             if status:
                 break
         if k == n:
             break
-        h = 0.5 * dt
-        k2, z2, *_ = f(t, x + h * k1, z + h * z1)
-        k3, z3, *_ = f(t, x + h * k2, z + h * z2)
-        k4, z4, *_ = f(t, x + dt * k3, z + dt * z3)
-        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        z = z + dt / 6.0 * (z1 + 2.0 * z2 + 2.0 * z3 + z4)
-        x[dyn.X_QUAT:dyn.X_QUAT + 4] /= np.linalg.norm(x[dyn.X_QUAT:dyn.X_QUAT + 4])
+        integrate.rk4_stage(s, k1, 0.5 * dt, st)
+        f(t, st, k2)
+        integrate.rk4_stage(s, k2, 0.5 * dt, st)
+        f(t, st, k3)
+        integrate.rk4_stage(s, k3, dt, st)
+        f(t, st, k4)
+        integrate.rk4_finish(s, k1, k2, k3, k4, dt)
     return ExternalFlight(t=every * dt * np.arange(rows), X=X[:rows], Y=Y[:rows], U=U[:rows],
                           aux=Z[:rows], records=R[:rows], params=params,
                           status=integrate.STATUS[status], steps=k)
