@@ -12,7 +12,7 @@ import tomllib
 
 import numpy as np
 import pytest
-from flightsim.analysis.linearize import STATE_SETS
+from flightsim.analysis.coordinate_map import STATE_SETS
 from flightsim.autopilots import errata as E
 from flightsim.autopilots.plant import PLANTS_DIR, load_plant
 from flightsim.cli.main import _DESIGNS, main

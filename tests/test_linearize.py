@@ -10,13 +10,10 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
-from flightsim.analysis.linearize import (
-    LinearizationError,
-    _Map,
-    linearize,
-    resolve_states,
-)
-from flightsim.analysis.trim import TrimError, evaluate_columns, trim
+from flightsim.analysis.columns import evaluate_columns
+from flightsim.analysis.coordinate_map import CoordinateMap, LinearizationError, resolve_states
+from flightsim.analysis.linearize import linearize
+from flightsim.analysis.trim import TrimError, trim
 from flightsim.autopilots.plant import plant_from_dict
 from flightsim.cli.main import main as cli_main
 from flightsim.core.model import load_aircraft
@@ -326,7 +323,7 @@ def _composition(tp, states, axes, inputs):
     names, axes = resolve_states(tp.params, states, axes, False)
     canon = {"v_p": "V", "theta_w": "gamma"}
     cn = {canon.get(n, n) for n in names}
-    cmap = _Map(tp.params, tp, names, axes, "body" if cn & {"u", "v", "w"} else "air",
+    cmap = CoordinateMap(tp.params, tp, names, axes, "body" if cn & {"u", "v", "w"} else "air",
                 "gamma" if "gamma" in cn else "theta")
     u_idx = [tp.params.input_index(n) for n in inputs]
 

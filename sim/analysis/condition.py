@@ -10,7 +10,8 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
-from flightsim.analysis.trim import ned_frame_rates, trim
+from flightsim.analysis.columns import ned_frame_rates
+from flightsim.analysis.trim import trim
 from flightsim.core.earth import resolve_planet_name
 from flightsim.core.params import Params
 from flightsim.core.state import make_state

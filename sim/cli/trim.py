@@ -257,7 +257,8 @@ def _cmd_linearize(args) -> int:
 
     def go(a):
         # lazy: python-control, for linearize only
-        from flightsim.analysis.linearize import STATE_SETS, linearize
+        from flightsim.analysis.coordinate_map import STATE_SETS
+        from flightsim.analysis.linearize import linearize
 
         if jsbsim_cli.is_stock(a.aircraft):  # a stock JSBSim model (jsbsim:NAME)
             _no_planet_for_stock(a)

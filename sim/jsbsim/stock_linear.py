@@ -30,7 +30,7 @@ from flightsim.jsbsim.stock import steady, write_state
 
 #: states a stock linearization can have (p, r in the axes asked)
 STATES = ("V", "alpha", "beta", "p", "q", "r", "phi", "theta")
-#: named state sets: (states, default axes), as :data:`flightsim.analysis.linearize.STATE_SETS`
+#: named state sets: (states, default axes), as :data:`flightsim.analysis.coordinate_map.STATE_SETS`
 STATE_SETS = {
     "full": (STATES, "body"),
     "longitudinal": (("V", "alpha", "q", "theta"), "body"),
