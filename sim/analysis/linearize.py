@@ -189,8 +189,9 @@ def linearize(
     ----------
     trim_point : TrimPoint
     states : str or list of str
-        A named set (:data:`flightsim.analysis.coordinate_map.STATE_SETS`: ``full``, ``full_uvw``, ``longitudinal``,
-        ``lateral``, ``darcy``, ``parashar``, ``hess``) or a list of coordinate names
+        A named set (:data:`flightsim.analysis.coordinate_map.STATE_SETS`: ``full``,
+        ``full_uvw``, ``longitudinal``, ``lateral``, ``darcy``, ``parashar``, ``hess``) or a
+        list of coordinate names
         (see the module docstring), possibly with ``act_*``, ``eng_*``, ``sens_*``.
     inputs : list of str, optional
         Controls by name (default: all). Without their actuator states an input is
