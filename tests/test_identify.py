@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from flightsim.analysis.aircraft_writer import apply_identification, dumps_aircraft
-from flightsim.analysis.identify import identify, linear_model, nondimensional
+from flightsim.analysis.forward_model import linear_model
+from flightsim.analysis.identify import identify, nondimensional
 from flightsim.analysis.linear_source import (
     FlightPoint,
     IdentificationError,
