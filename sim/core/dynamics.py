@@ -65,6 +65,7 @@ import numpy as np
 from flightsim.core import signals as sg
 from flightsim.core.atmosphere import us76
 from flightsim.core.earth import geodetic_kernel, gravitation_kernel
+from flightsim.core.lookup import T_COEF, T_MULT, asin_clamped, clamp, coef_to_body, table_value
 from flightsim.daveml.complex_math import atan2 as _atan2
 from flightsim.daveml.tape_run import H_NIN, H_NOUT, H_NREG, H_SIZE, run_tape
 from flightsim.jit import numba
@@ -172,7 +173,8 @@ V_ADOT = -2
 V_BDOT = -3
 V_NONE = -9
 
-# columns of the packed tables (sg.ACTUATOR_COLUMNS, ENGINE_COLUMNS, SENSOR_COLUMNS, TABLE_COLUMNS)
+# columns of the packed tables (sg.ACTUATOR_COLUMNS, ENGINE_COLUMNS, SENSOR_COLUMNS; the tables'
+# TABLE_COLUMNS are flightsim.core.lookup's)
 A_TYPE = sg.A["type"]
 A_TAU = sg.A["tau"]
 A_WN = sg.A["wn"]
@@ -193,16 +195,6 @@ E_STATE = sg.E["state"]
 S_SIGNAL = sg.S["signal"]
 S_TAU = sg.S["tau"]
 S_STATE = sg.S["state"]
-T_COEF = sg.T["coef"]
-T_NDIM = sg.T["ndim"]
-T_IN0 = sg.T["in0"]
-T_IN1 = sg.T["in1"]
-T_MULT = sg.T["mult"]
-T_N0 = sg.T["n0"]
-T_N1 = sg.T["n1"]
-T_OFF0 = sg.T["off0"]
-T_OFF1 = sg.T["off1"]
-T_OFFV = sg.T["offv"]
 
 
 class Model(NamedTuple):
@@ -223,95 +215,6 @@ class Model(NamedTuple):
     eng: np.ndarray
     sen: np.ndarray
     prg: np.ndarray
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _clamp(z, lo, hi):
-    if z.real < lo:
-        return lo + 0.0 * z
-    if z.real > hi:
-        return hi + 0.0 * z
-    return z
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _asin(z):
-    if z.real >= 1.0:
-        return 0.5 * np.pi + 0.0 * z
-    if z.real <= -1.0:
-        return -0.5 * np.pi + 0.0 * z
-    return np.arcsin(z)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _interp_index(bp, off, n, v):
-    """Segment index i (0..n-2) and fraction for value v (clamped to the ends)."""
-    vr = v.real
-    if vr <= bp[off]:
-        return 0, 0.0 * v
-    if vr >= bp[off + n - 1]:
-        return n - 2, 1.0 + 0.0 * v
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) >> 1
-        if bp[off + mid] <= vr:
-            lo = mid
-        else:
-            hi = mid
-    x0 = bp[off + lo]
-    return lo, (v - x0) / (bp[off + lo + 1] - x0)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _table(tabi, tabf, k, y):
-    """Value of table k at the current outputs y (linear, clamped at the ends)."""
-    n0 = tabi[k, T_N0]
-    i0, f0 = _interp_index(tabf, tabi[k, T_OFF0], n0, y[tabi[k, T_IN0]])
-    offv = tabi[k, T_OFFV]
-    if tabi[k, T_NDIM] == 1:
-        a = tabf[offv + i0]
-        b = tabf[offv + i0 + 1]
-        return a + f0 * (b - a)
-    n1 = tabi[k, T_N1]
-    i1, f1 = _interp_index(tabf, tabi[k, T_OFF1], n1, y[tabi[k, T_IN1]])
-    v00 = tabf[offv + i0 * n1 + i1]
-    v01 = tabf[offv + i0 * n1 + i1 + 1]
-    v10 = tabf[offv + (i0 + 1) * n1 + i1]
-    v11 = tabf[offv + (i0 + 1) * n1 + i1 + 1]
-    a = v00 + f1 * (v01 - v00)
-    b = v10 + f1 * (v11 - v10)
-    return a + f0 * (b - a)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _coef_to_body(c0, c1, c2, c3, c4, c5, axes, ca, sa, cb, sb, qs, b, cbar, rx, ry, rz):
-    """Dimensional body-axis force and moment (about the CG) from six coefficients."""
-    if axes == 2:  # body: CX, CY, CZ
-        fx = qs * c0
-        fy = qs * c1
-        fz = qs * c2
-    elif axes == 0:  # stability: -CD, CY, -CL along stability axes
-        fx = qs * (-c0 * ca + c2 * sa)
-        fy = qs * c1
-        fz = qs * (-c0 * sa - c2 * ca)
-    else:  # wind: drag, side, lift in wind axes
-        xw = -c0
-        yw = c1
-        zw = -c2
-        fx = qs * (ca * cb * xw - ca * sb * yw - sa * zw)
-        fy = qs * (sb * xw + cb * yw)
-        fz = qs * (sa * cb * xw - sa * sb * yw + ca * zw)
-    ml = qs * b * c3
-    mm = qs * cbar * c4
-    mn = qs * b * c5
-    if axes != 2:  # moments given about stability axes
-        ml, mn = ml * ca - mn * sa, ml * sa + mn * ca
-    # move from the aero reference point to the CG: M_cg = M_ref + r x F
-    ml += ry * fz - rz * fy
-    mm += rz * fx - rx * fz
-    mn += rx * fy - ry * fx
-    return fx, fy, fz, ml, mm, mn
 
 
 # _nrt=False: the kernel allocates nothing, and without the runtime numba emits no atomic
@@ -364,9 +267,9 @@ def evaluate(t, x, u, model, xdot, y, cw):
     for i in range(nc):
         kind = int(act[i, A_TYPE])
         if kind == 0:
-            d = _clamp(u[i], act[i, A_MIN], act[i, A_MAX])
+            d = clamp(u[i], act[i, A_MIN], act[i, A_MAX])
         else:
-            d = _clamp(x[int(act[i, A_STATE])], act[i, A_MIN], act[i, A_MAX])
+            d = clamp(x[int(act[i, A_STATE])], act[i, A_MIN], act[i, A_MAX])
         y[NY_BASE + i] = d
 
     # --- where the vehicle is: altitude, C_bn (NED to body, n11..n33), gravity in body axes,
@@ -448,7 +351,7 @@ def evaluate(t, x, u, model, xdot, y, cw):
         cb = 1.0 + 0.0 * vt
         sb = 0.0 * vt
     alpha = _atan2(wa, ua)
-    beta = _asin(sb)
+    beta = asin_clamped(sb)
     qbar = 0.5 * rho * vt2
     mach = vt / a_snd
     axes = int(pf[P_AXES])
@@ -509,7 +412,7 @@ def evaluate(t, x, u, model, xdot, y, cw):
         else:
             cw[ci] += terms[j, 2] * y[vi]
     for k in range(tabi.shape[0]):
-        val = _table(tabi, tabf, k, y)
+        val = table_value(tabi, tabf, k, y)
         ci = tabi[k, T_COEF]
         m = tabi[k, T_MULT]
         if m == V_NONE:
@@ -533,15 +436,15 @@ def evaluate(t, x, u, model, xdot, y, cw):
     rx_ = pf[P_RREF]
     ry_ = pf[P_RREF + 1]
     rz_ = pf[P_RREF + 2]
-    fx0, fy0, fz0, l0, m0, n0 = _coef_to_body(cw[0], cw[1], cw[2], cw[3], cw[4], cw[5], axes, ca, sa,
+    fx0, fy0, fz0, l0, m0, n0 = coef_to_body(cw[0], cw[1], cw[2], cw[3], cw[4], cw[5], axes, ca, sa,
                                               cb, sb, qs, b, cbar, rx_, ry_, rz_)
     # per unit alpha_dot (rad/s): alphadot_hat = alpha_dot * cbar / 2V
     sa_ = cbar * half_v
-    fxa, fya, fza, la, ma, na = _coef_to_body(cw[6] * sa_, cw[7] * sa_, cw[8] * sa_, cw[9] * sa_,
+    fxa, fya, fza, la, ma, na = coef_to_body(cw[6] * sa_, cw[7] * sa_, cw[8] * sa_, cw[9] * sa_,
                                               cw[10] * sa_, cw[11] * sa_, axes, ca, sa, cb, sb,
                                               qs, b, cbar, rx_, ry_, rz_)
     sb_ = b * half_v
-    fxb, fyb, fzb, lb, mb, nb = _coef_to_body(cw[12] * sb_, cw[13] * sb_, cw[14] * sb_,
+    fxb, fyb, fzb, lb, mb, nb = coef_to_body(cw[12] * sb_, cw[13] * sb_, cw[14] * sb_,
                                               cw[15] * sb_, cw[16] * sb_, cw[17] * sb_, axes, ca, sa,
                                               cb, sb, qs, b, cbar, rx_, ry_, rz_)
 
@@ -690,13 +593,13 @@ def evaluate(t, x, u, model, xdot, y, cw):
         if kind == 0:
             continue
         si = int(act[i, A_STATE])
-        cmd = _clamp(u[i], act[i, A_MIN], act[i, A_MAX])
+        cmd = clamp(u[i], act[i, A_MIN], act[i, A_MAX])
         rate = act[i, A_RATE]
         if kind == 1:
-            xdot[si] = _clamp((cmd - x[si]) / act[i, A_TAU], -rate, rate)
+            xdot[si] = clamp((cmd - x[si]) / act[i, A_TAU], -rate, rate)
         else:
             wn_ = act[i, A_WN]
-            xdot[si] = _clamp(x[si + 1], -rate, rate)
+            xdot[si] = clamp(x[si + 1], -rate, rate)
             xdot[si + 1] = wn_ * wn_ * (cmd - x[si]) - 2.0 * act[i, A_ZETA] * wn_ * x[si + 1]
     # --- engines
     for e in range(eng.shape[0]):
@@ -710,7 +613,7 @@ def evaluate(t, x, u, model, xdot, y, cw):
     # flight and trim, complex128 for the complex-step Jacobian), where a flag for the inner RK
     # stages made numba compile three more (a minute each on a first run) to save a few atan2s
     y[Y_PHI] = _atan2(n23, n33)
-    y[Y_THETA] = -_asin(n13)
+    y[Y_THETA] = -asin_clamped(n13)
     y[Y_PSI] = _atan2(n12, n11)
     vg2h = vn * vn + ve * ve
     y[Y_GAMMA] = _atan2(-vd, np.sqrt(vg2h))

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from flightsim.core import dynamics as dyn
+from flightsim.core import lookup
 from flightsim.core.aircraft import DAVEML_THRUST, Aircraft
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3
 from flightsim.core.earth import PLANETS, Planet, PlanetError
@@ -197,22 +198,22 @@ def _pack_tables(ac: Aircraft, var_index) -> tuple[np.ndarray, np.ndarray]:
     flat: list[float] = []
     for t in ac.tables:
         row = np.full(10, 0, dtype=np.int64)
-        row[dyn.T_COEF] = COEF_ROW[t.coefficient]
-        row[dyn.T_NDIM] = len(t.inputs)
-        row[dyn.T_IN0] = var_index(t.inputs[0])
-        row[dyn.T_IN1] = var_index(t.inputs[1]) if len(t.inputs) == 2 else 0
+        row[lookup.T_COEF] = COEF_ROW[t.coefficient]
+        row[lookup.T_NDIM] = len(t.inputs)
+        row[lookup.T_IN0] = var_index(t.inputs[0])
+        row[lookup.T_IN1] = var_index(t.inputs[1]) if len(t.inputs) == 2 else 0
         if t.multiplier is None:
-            row[dyn.T_MULT] = dyn.V_NONE
+            row[lookup.T_MULT] = dyn.V_NONE
         else:
-            row[dyn.T_MULT] = var_index(t.multiplier)
-        row[dyn.T_N0] = t.breakpoints[0].size
-        row[dyn.T_N1] = t.breakpoints[1].size if len(t.inputs) == 2 else 0
-        row[dyn.T_OFF0] = len(flat)
+            row[lookup.T_MULT] = var_index(t.multiplier)
+        row[lookup.T_N0] = t.breakpoints[0].size
+        row[lookup.T_N1] = t.breakpoints[1].size if len(t.inputs) == 2 else 0
+        row[lookup.T_OFF0] = len(flat)
         flat.extend(t.breakpoints[0])
         if len(t.inputs) == 2:
-            row[dyn.T_OFF1] = len(flat)
+            row[lookup.T_OFF1] = len(flat)
             flat.extend(t.breakpoints[1])
-        row[dyn.T_OFFV] = len(flat)
+        row[lookup.T_OFFV] = len(flat)
         flat.extend(np.asarray(t.values, dtype=float).ravel())
         rows.append(row)
     tabi = np.array(rows, dtype=np.int64).reshape(-1, 10)
