@@ -9,14 +9,15 @@ import math
 import numpy as np
 import pytest
 from flightsim.core import dynamics as dyn
+from flightsim.core import lookup
 from flightsim.core import signals as sg
 from flightsim.core.model import load_aircraft
 from flightsim.core.params import build, evaluate
 from flightsim.core.state import dcm_from_quaternion, quaternion_from_euler
 
 
-def _constants(prefix: str) -> dict[str, int]:
-    return {k: v for k, v in vars(dyn).items() if k.startswith(prefix) and isinstance(v, int)}
+def _constants(prefix: str, module=dyn) -> dict[str, int]:
+    return {k: v for k, v in vars(module).items() if k.startswith(prefix) and isinstance(v, int)}
 
 
 def test_every_output_row_has_one_kernel_constant_and_the_params_names_follow_the_table():
@@ -33,16 +34,16 @@ def test_every_output_row_has_one_kernel_constant_and_the_params_names_follow_th
     assert names[dyn.Y_C:dyn.Y_C + 6] == ["CD", "CY", "CL", "Cl", "Cm", "Cn"]
 
 
-@pytest.mark.parametrize("prefix, table", [("P_", sg.PARAMETERS), ("A_", sg.ACTUATOR_COLUMNS),
-                                           ("E_", sg.ENGINE_COLUMNS), ("S_", sg.SENSOR_COLUMNS),
-                                           ("T_", sg.TABLE_COLUMNS)])
-def test_packed_layouts_are_end_to_end_without_overlap(prefix, table):
+@pytest.mark.parametrize("prefix, table, module", [
+    ("P_", sg.PARAMETERS, dyn), ("A_", sg.ACTUATOR_COLUMNS, dyn), ("E_", sg.ENGINE_COLUMNS, dyn),
+    ("S_", sg.SENSOR_COLUMNS, dyn), ("T_", sg.TABLE_COLUMNS, lookup)])
+def test_packed_layouts_are_end_to_end_without_overlap(prefix, table, module):
     slots = []
     for name, size, _ in table:
         start = sg.offsets(table)[name]
         slots.extend(range(start, start + size))
     assert slots == list(range(sum(size for _, size, _ in table)))
-    starts = sorted(v for k, v in _constants(prefix).items() if k != "P_SIZE")
+    starts = sorted(v for k, v in _constants(prefix, module).items() if k != "P_SIZE")
     assert starts == sorted(sg.offsets(table)[name] for name, _, _ in table)
 
 
