@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from flightsim.cli.main import main
-from flightsim.validation import OutputPathError, check_log_size, check_output
+from flightsim.output_checks import OutputPathError, check_log_size, check_output
 
 
 def _refused(capsys, argv, *words):

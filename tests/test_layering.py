@@ -7,8 +7,8 @@ Floors (``sim/`` is the import package ``flightsim``)::
         > autopilots > base
 
 ``base`` is the package's own utilities that know nothing of flight: the kernel loader
-(``flightsim.jit``), the input-validation layer (``flightsim.validation``) and the TOML writer
-(``flightsim.toml_writer``).
+(``flightsim.jit``), the input-validation layer (``flightsim.validation``), the output checks
+(``flightsim.output_checks``) and the TOML writer (``flightsim.toml_writer``).
 
 A module may import its own subpackage, any lower floor, and a peer on its own floor; the
 subpackages together form no cycle. ``autopilots/`` (the ground floor) imports no simulator.
@@ -24,8 +24,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / "sim"
 
-#: modules directly in ``flightsim`` that every floor may use (they import no other flightsim module)
-BASE = ("jit", "toml_writer", "validation")
+#: modules directly in ``flightsim`` that every floor may use (they import only each other)
+BASE = ("jit", "output_checks", "toml_writer", "validation")
 FLOORS = {
     "base": -1,
     "autopilots": 0,

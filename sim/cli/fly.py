@@ -30,9 +30,9 @@ import sys
 from pathlib import Path
 
 from flightsim.cli.trim import add_planet_arguments
+from flightsim.output_checks import output_file, output_folder
 from flightsim.scenario import base as sc
 from flightsim.scenario import discovery, reports
-from flightsim.validation import output_file, output_folder
 
 
 def _scenario_names() -> list[str]:

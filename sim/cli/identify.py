@@ -12,7 +12,7 @@ from flightsim.analysis.identify import identify
 from flightsim.analysis.linear_source import FlightPoint, IdentificationError, MassGeometry, source_from_plant
 from flightsim.core.model import AircraftFileError, load_aircraft, resolve_aircraft_path
 from flightsim.core.units import DEG
-from flightsim.validation import output_file
+from flightsim.output_checks import output_file
 
 
 def register(subparsers) -> None:

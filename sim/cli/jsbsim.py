@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from flightsim.cli.linear_report import print_linear_model, print_modes
-from flightsim.validation import output_file, output_folder
+from flightsim.output_checks import output_file, output_folder
 
 
 def register(subparsers) -> None:

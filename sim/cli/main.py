@@ -20,7 +20,7 @@ from pathlib import Path
 from flightsim import __version__
 from flightsim.cli import simulate
 from flightsim.cli.simulate import CliError
-from flightsim.validation import check_output, check_outputs
+from flightsim.output_checks import check_output, check_outputs
 
 
 def one_blas_thread() -> None:

@@ -13,7 +13,7 @@ from pathlib import Path
 from flightsim.nesc.cases import FLOWN_CASES, NescError, load_cases
 from flightsim.nesc.comparison import BAND_RULES, DEFAULT_RULE, compare, load_reference, plot_case
 from flightsim.nesc.flights import fly_case, write_csv
-from flightsim.validation import output_file, output_folder
+from flightsim.output_checks import output_file, output_folder
 
 
 def register(subparsers) -> None:

@@ -20,8 +20,8 @@ import math
 import sys
 from pathlib import Path
 
+from flightsim.output_checks import output_file
 from flightsim.recording import compat as rerun_compat
-from flightsim.validation import output_file
 
 
 def register(subparsers) -> None:

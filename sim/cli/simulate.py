@@ -15,8 +15,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from flightsim.output_checks import output_file
 from flightsim.recording.reflyers import register_reflyer
-from flightsim.validation import output_file
 
 if TYPE_CHECKING:
     from flightsim.core.simulate import FlightLog
@@ -216,7 +216,7 @@ def simulate_from_args(args) -> FlightLog:
     params = build(ac)
     controls = _held_controls(args, ac)
     # lazy: numpy's memory check, after the recording process starts
-    from flightsim.validation import check_log_size
+    from flightsim.output_checks import check_log_size
 
     check_log_size(args.duration / args.dt + 1, params.nx + params.ny + 2 * params.nu,
                    f"--duration {args.duration:g} --dt {args.dt:g}", CliError)

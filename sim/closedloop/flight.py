@@ -74,7 +74,7 @@ from flightsim.core.params import Params, build, evaluate
 from flightsim.core.simulate import FlightInterrupted, FlightLog
 from flightsim.core.units import wrap_angle
 from flightsim.jit import numba, typed
-from flightsim.validation import check_log_size
+from flightsim.output_checks import check_log_size
 
 #: derived signals the runner can measure besides outputs and states
 DERIVED = ("p_s", "r_s")

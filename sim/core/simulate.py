@@ -13,7 +13,7 @@ from flightsim.core import integrate
 from flightsim.core.aircraft import Aircraft
 from flightsim.core.params import Environment, Params, build
 from flightsim.core.state import controls_vector
-from flightsim.validation import check_log_size
+from flightsim.output_checks import check_log_size
 
 #: steps per compiled call of an open-loop flight (Ctrl-C lands between two)
 INTERRUPT_STEPS = 4096

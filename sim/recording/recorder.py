@@ -91,6 +91,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from flightsim.output_checks import check_output, output_file
 from flightsim.recording import RecordingError
 from flightsim.recording.integrity import ENTITY, column_checksum, property_checksum
 from flightsim.recording.layout import FlightLayout, FlightRows, file_sha256, layout_of
@@ -104,7 +105,6 @@ from flightsim.recording.view import (
     model_length,
     model_scale,
 )
-from flightsim.validation import check_output, output_file
 
 if TYPE_CHECKING:
     from flightsim.core.params import Params

@@ -20,10 +20,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from flightsim.output_checks import check_output, check_outputs, output_folder
 from flightsim.recording.recorder import add_recording_arguments, default_recording_path
 from flightsim.scenario.plant import add_plant_option, select_plant
 from flightsim.scenario.results import ScenarioError, ScenarioResult
-from flightsim.validation import check_output, check_outputs, output_folder
 
 #: the most samples per second a scenario's recording keeps of a flight (the log itself is
 #: not changed; a 200 s flight at 200 Hz would be ~30 MB a recording)
