@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from flightsim.analysis.aircraft_writer import apply_identification, dumps_aircraft
+from flightsim.analysis.flight_condition import FlightCondition
 from flightsim.analysis.forward_model import linear_model
 from flightsim.analysis.identify import identify, nondimensional
 from flightsim.analysis.linear_source import (
@@ -28,7 +29,7 @@ from flightsim.analysis.linear_source import (
     source_from_plant,
 )
 from flightsim.analysis.linearize import linearize
-from flightsim.analysis.trim import FlightCondition, trim
+from flightsim.analysis.trim import trim
 from flightsim.analysis.trim_constants import level_trim_constants, local_longitudinal_terms
 from flightsim.cli.main import main as cli_main
 from flightsim.core.model import aircraft_dir, aircraft_from_dict, load_aircraft

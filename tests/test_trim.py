@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 from conftest import body_dict
-from flightsim.analysis.trim import ACCELERATIONS, FlightCondition, TrimError, trim
+from flightsim.analysis.flight_condition import FlightCondition
+from flightsim.analysis.trim import ACCELERATIONS, TrimError, trim
 from flightsim.cli.main import main as cli_main
 from flightsim.core.atmosphere import RHO_SL_SLUG_FT3, atmosphere
 from flightsim.core.model import aircraft_from_dict, load_aircraft

@@ -32,7 +32,7 @@ def planet_location(planet: str | None = None, latitude_deg: float | None = None
         ``flat`` (the default), ``round`` (the sphere at rest), ``wgs84``, ``round_rotating``
         or ``round_nonrotating`` (:func:`flightsim.core.earth.resolve_planet_name`).
     latitude_deg, longitude_deg, heading_deg : float, optional
-        Where and whither (:class:`flightsim.analysis.trim.FlightCondition`).
+        Where and whither (:class:`flightsim.analysis.flight_condition.FlightCondition`).
 
     Returns
     -------
@@ -88,7 +88,7 @@ def initial_condition(params: Params, *, speed_fps: float | None = None, altitud
     trimmed : bool
         Trim (the default), or start from the state given by the condition and ``alpha_deg``.
     latitude_deg, longitude_deg, heading_deg : float, optional
-        Where and whither on a planet (see :class:`flightsim.analysis.trim.FlightCondition`;
+        Where and whither on a planet (see :class:`flightsim.analysis.flight_condition.FlightCondition`;
         latitude and longitude are refused on the flat Earth). A state given on a planet turns
         with local NED (its body rates are the Earth rate and the transport rate), as a trim's.
 

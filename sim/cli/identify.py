@@ -46,7 +46,8 @@ def register(subparsers) -> None:
 
 def _cmd_identify(args) -> int:
     # lazy: python-control, for plant files only; the trim, which building the parser must not import
-    from flightsim.analysis.trim import FlightCondition, TrimError, trim
+    from flightsim.analysis.flight_condition import FlightCondition
+    from flightsim.analysis.trim import TrimError, trim
     from flightsim.autopilots.plant import PlantFileError
 
     try:

@@ -108,7 +108,7 @@ class _BadInput(ValueError):
 
 def _condition(args, params):
     # lazy: numba; building the parser must not compile
-    from flightsim.analysis.trim import FlightCondition
+    from flightsim.analysis.flight_condition import FlightCondition
 
     ref = params.aircraft.reference
     speed = args.speed_fps
