@@ -7,8 +7,6 @@ away from its cut so that the imaginary part carries the derivative.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from flightsim.jit import numba
 
@@ -33,12 +31,10 @@ def atan2(y, x):
     return 0.0 * x
 
 
-@functools.cache
-def _atan2_ufunc():
-    return numba.vectorize(["float64(float64, float64)", "complex128(complex128, complex128)"],
-                           cache=True)(atan2.py_func)
+_atan2_objects = np.frompyfunc(atan2.py_func, 2, 1)
 
 
 def atan2_array(y, x):
-    """:func:`atan2` elementwise over numpy arrays, from Python (a ufunc compiled on first use)."""
-    return _atan2_ufunc()(y, x)
+    """:func:`atan2` elementwise over numpy arrays, from Python: the same function, uncompiled
+    (compiling a ufunc of it costs more at start-up than the few short arrays it ever sees)."""
+    return _atan2_objects(y, x).astype(np.result_type(y, x, np.float64))
