@@ -37,11 +37,11 @@ STATE_SETS: dict[str, tuple[tuple[str, ...], str]] = {
 #: other spellings of coordinates, as the source documents write them
 ALIASES = {"v_p": "V", "theta_w": "gamma", "h": "altitude"}
 SLOT = {"V": "speed", "u": "speed", "alpha": "normal", "w": "normal", "beta": "side", "v": "side",
-         "p": "p", "q": "q", "r": "r", "phi": "phi", "theta": "pitch", "gamma": "pitch", "psi": "psi",
-         "north": "north", "east": "east", "altitude": "altitude"}
+        "p": "p", "q": "q", "r": "r", "phi": "phi", "theta": "pitch", "gamma": "pitch", "psi": "psi",
+        "north": "north", "east": "east", "altitude": "altitude"}
 UNITS = {"V": "ft/s", "u": "ft/s", "v": "ft/s", "w": "ft/s", "alpha": "rad", "beta": "rad",
-          "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad", "theta": "rad", "gamma": "rad",
-          "psi": "rad", "north": "ft", "east": "ft", "altitude": "ft"}
+         "p": "rad/s", "q": "rad/s", "r": "rad/s", "phi": "rad", "theta": "rad", "gamma": "rad",
+         "psi": "rad", "north": "ft", "east": "ft", "altitude": "ft"}
 AIR_DATA = {"V", "alpha", "beta"}
 BODY_VELOCITY = {"u", "v", "w"}
 
