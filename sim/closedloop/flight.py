@@ -60,7 +60,7 @@ from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, STATUS, check,
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.simulate import FlightInterrupted, FlightLog
 from flightsim.jit import typed
-from flightsim.validation import check_log_size
+from flightsim.output_checks import check_log_size
 
 #: the largest default simulation step, s
 DT_MAX_DEFAULT = 0.005

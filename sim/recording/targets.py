@@ -7,8 +7,8 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from pathlib import Path
 
+from flightsim.output_checks import check_output, output_file
 from flightsim.recording import RecordingError
-from flightsim.validation import check_output, output_file
 
 DEFAULT_GRPC_URL = "rerun+http://127.0.0.1:9876/proxy"
 #: how long closing waits for the sinks (a viewer that stopped listening), s
