@@ -1,12 +1,9 @@
-"""Gilbert's structure of decoupling by state feedback (Falb-Wolovich and Gilbert).
+"""Gilbert's structure of decoupling by state feedback: the canonical decoupled form.
 
-For a square linear system S = {A, B, C} (n states, m inputs, m outputs, y = C x)
-and the control law u = F x + G v this module computes, in the notation of
-Parashar (1981, chapter III), which follows Gilbert (1969, SIAM J. Control 7):
+For a square S = {A, B, C} that passes the Falb-Wolovich test
+(:mod:`~flightsim.autopilots.decouplability`) this computes, in the notation of Parashar
+(1981, chapter III) after Gilbert (1969, SIAM J. Control 7):
 
-* the relative degrees d_i (the smallest k with C_i A^k B != 0), the matrices
-  D* (rows C_i A^{d_i} B) and A* (rows C_i A^{d_i + 1}) and the Falb-Wolovich test
-  det D* != 0 (:func:`decoupling_matrices`);
 * the integrator-decoupling law F0 = -D*^-1 A*, G0 = D*^-1, which gives
   y_i = v_i / s^{d_i + 1} (Parashar's eq 3.13 prints the sign of F0 wrongly);
 * the canonical decoupled (CD) form: the split of the integrator-decoupled system
@@ -20,28 +17,8 @@ Parashar (1981, chapter III), which follows Gilbert (1969, SIAM J. Control 7):
   psi_i(s) = s^{p_i} - sigma_i1 s^{p_i - 1} - ... - sigma_ip_i is the denominator of
   channel i, whose transfer function is lambda_i alpha_i(s) / psi_i(s).
 
-No library computes these subspaces, so they are written here with SVD rank
-decisions whose tolerances are stated on each function; python-control and
-slycot provide no decoupling synthesis.
-
-Tolerances
-----------
-One relative tolerance ``rtol`` (default :data:`DEFAULT_RTOL`) drives every rank
-decision:
-
-* C_i A^k B counts as zero when ||C_i A^k B|| <= rtol ||C_i|| ||A^k|| ||B|| (2-norms);
-* D* is singular when, after scaling each row to unit norm, its smallest singular
-  value is <= rtol times its largest;
-* a controllable-subspace (staircase) direction is dropped when its singular value
-  is <= rtol ||B|| (first block) or <= rtol ||A|| (later blocks); for the
-  integrator-decoupled A + B F0 the scale is ||A|| + ||B|| ||F0||, the size of
-  the terms whose cancellation leaves it; each split is then Newton-refined
-  (:func:`_refine_split`) until its residual is at rounding level, because the
-  staircase's own residual can be far larger and becomes coupling in the law;
-* a mode lambda counts as stable when Re(lambda) < -rtol max(1, |lambda|).
-
-Internal consistency (the CD form really having its zero pattern) is checked at
-``max(1e-6, 1e3 rtol)``, relative; a failure raises :class:`DecouplingNumericsError`.
+Rank decisions and their tolerances: :mod:`~flightsim.autopilots.subspaces`. A CD form
+that misses its zero pattern raises :class:`DecouplingNumericsError`.
 """
 
 from __future__ import annotations
@@ -51,401 +28,24 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-
-DEFAULT_RTOL = 1e-9
-"""Default relative tolerance of every rank decision (see the module docstring)."""
-
-
-class DecouplingInputError(ValueError):
-    """The system or the design request is malformed (shapes, names, D != 0, ...)."""
-
-
-class NotDecouplableError(ValueError):
-    """No state feedback u = F x + G v decouples the system.
-
-    Attributes
-    ----------
-    outputs : tuple of str
-        The outputs whose rows of D* are linearly dependent (or that no input reaches).
-    reason : str
-        ``"dependent-rows"`` or ``"unreachable-output"``.
-    Dstar : numpy.ndarray or None
-        D* (None when an output is unreachable and D* is undefined).
-    singular_values : numpy.ndarray or None
-        Singular values of the row-normalised D*.
-    """
-
-    def __init__(
-        self,
-        message: str,
-        outputs: Sequence[str],
-        reason: str,
-        Dstar: np.ndarray | None = None,
-        singular_values: np.ndarray | None = None,
-    ) -> None:
-        super().__init__(message)
-        self.outputs = tuple(outputs)
-        self.reason = reason
-        self.Dstar = Dstar
-        self.singular_values = singular_values
-
-
-class DecouplingNumericsError(ValueError):
-    """The structure computation is numerically unreliable at the requested tolerance."""
-
-
-# ----------------------------------------------------------------------------- helpers
-
-
-def _check_rtol(rtol: float) -> float:
-    if not (isinstance(rtol, (int, float)) and 0.0 < float(rtol) < 1e-2):
-        raise DecouplingInputError(f"rtol must be a number in (0, 1e-2), got {rtol!r}")
-    return float(rtol)
-
-
-def _check_tol(rtol: float) -> float:
-    return max(1e-6, 1e3 * rtol)
-
-
-def _range_basis(M: np.ndarray, tol: float) -> np.ndarray:
-    """Orthonormal basis (columns) of the range of M: left singular vectors with s > tol."""
-    if M.size == 0:
-        return np.zeros((M.shape[0], 0))
-    U, s, _ = np.linalg.svd(M, full_matrices=False)
-    return U[:, s > tol]
-
-
-def _complement(V: np.ndarray) -> np.ndarray:
-    """Orthonormal basis (columns) of the orthogonal complement of the orthonormal columns V."""
-    n, k = V.shape
-    if k == 0:
-        return np.eye(n)
-    U, _, _ = np.linalg.svd(V, full_matrices=True)
-    return U[:, k:]
-
-
-def controllable_split(
-    A: np.ndarray, B: np.ndarray, rtol: float = DEFAULT_RTOL, a_norm: float | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Orthonormal bases of the controllable subspace span{A^j B} and of its complement.
-
-    The orthogonal staircase reduction (as in Varga's or SLICOT's AB01ND, here with
-    SVD rank decisions): each step takes the SVD of the block that couples the part
-    found so far into the rest and keeps the directions whose singular value exceeds
-    ``rtol * ||B||`` (first step) or ``rtol * a_norm`` (later steps). Only orthogonal
-    transformations are applied to A, so the subspace found is exactly invariant for
-    a system within about ``rtol * a_norm`` of (A, B); a Krylov basis built from powers
-    of A would not be.
-
-    Parameters
-    ----------
-    A : numpy.ndarray
-        n x n.
-    B : numpy.ndarray
-        n x k (k may be 0).
-    rtol : float
-        Relative tolerance.
-    a_norm : float, optional
-        Scale of A for the rank decisions (default ||A||_2). Pass the scale of the
-        data A was computed from when A is the result of a cancellation (such as
-        A + B F0) and carries rounding noise of that size.
-
-    Returns
-    -------
-    L1 : numpy.ndarray
-        n x n_c, orthonormal columns spanning the controllable subspace.
-    L2 : numpy.ndarray
-        n x (n - n_c), orthonormal columns spanning its orthogonal complement.
-    """
-    n = A.shape[0]
-    if B.size == 0 or n == 0:
-        return np.zeros((n, 0)), np.eye(n)
-    U, s, _ = np.linalg.svd(B, full_matrices=True)
-    k = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
-    if k == 0:
-        return np.zeros((n, 0)), np.eye(n)
-    tol_a = rtol * (np.linalg.norm(A, 2) if a_norm is None else a_norm)
-    Z = U
-    At = U.T @ A @ U
-    k_prev = 0
-    while k < n:
-        U, s, _ = np.linalg.svd(At[k:, k_prev:k], full_matrices=True)
-        r = int(np.sum(s > tol_a))
-        if r == 0:
-            break
-        At[k:, :] = U.T @ At[k:, :]
-        At[:, k:] = At[:, k:] @ U
-        Z[:, k:] = Z[:, k:] @ U
-        k_prev, k = k, k + r
-    return _refine_split(A, B, Z[:, :k], Z[:, k:])
-
-
-def _split_residual(A: np.ndarray, B: np.ndarray, L1: np.ndarray, L2: np.ndarray) -> float:
-    """How far span(L1) is from being A-invariant and containing range(B)."""
-    return max(np.linalg.norm(L2.T @ A @ L1), np.linalg.norm(L2.T @ B))
-
-
-def _refine_split(
-    A: np.ndarray, B: np.ndarray, L1: np.ndarray, L2: np.ndarray, iters: int = 3
-) -> tuple[np.ndarray, np.ndarray]:
-    """Newton refinement of a controllable/uncontrollable split, for a small residual.
-
-    The staircase truncates, at its last step, a block whose size is set by the
-    rounding errors of the earlier steps amplified by their small singular values;
-    that block is the split's backward error and can be far above eps ||A||. Here
-    the uncontrollable rows are moved to L2^T + X L1^T, where X solves, in least
-    squares, the linearised conditions X A11 - A22 X = -E21 and X B1 = -B2 (the
-    operator has full column rank because (A11, B1) is controllable). A step is kept
-    only when it lowers the residual ||L2^T A L1||, ||L2^T B||.
-    """
-    nc, nu = L1.shape[1], L2.shape[1]
-    if nc == 0 or nu == 0:
-        return L1, L2
-    floor = 8 * np.finfo(float).eps * (np.linalg.norm(A, 2) + np.linalg.norm(B, 2))
-    res = _split_residual(A, B, L1, L2)
-    for _ in range(iters):
-        if res <= floor:
-            break
-        A11, A22 = L1.T @ A @ L1, L2.T @ A @ L2
-        E21, B1, B2 = L2.T @ A @ L1, L1.T @ B, L2.T @ B
-        eye_u = np.eye(nu)
-        K = np.vstack([np.kron(A11.T, eye_u) - np.kron(np.eye(nc), A22), np.kron(B1.T, eye_u)])
-        rhs = -np.concatenate([E21.ravel(order="F"), B2.ravel(order="F")])
-        X = np.linalg.lstsq(K, rhs, rcond=None)[0].reshape((nu, nc), order="F")
-        L2n = np.linalg.qr(L2 + L1 @ X.T)[0]
-        L1n = _complement(L2n)
-        res_n = _split_residual(A, B, L1n, L2n)
-        if res_n >= res:
-            break
-        L1, L2, res = L1n, L2n, res_n
-    return L1, L2
-
-
-def controllable_basis(
-    A: np.ndarray, B: np.ndarray, rtol: float = DEFAULT_RTOL, a_norm: float | None = None
-) -> np.ndarray:
-    """Orthonormal basis (columns) of the controllable subspace; see :func:`controllable_split`."""
-    return controllable_split(A, B, rtol, a_norm)[0]
-
-
-def _rdiv(M: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """M Q^-1 by a linear solve."""
-    return np.linalg.solve(Q.T, M.T).T
-
-
-def _charpoly(M: np.ndarray) -> np.ndarray:
-    """Monic characteristic polynomial det(sI - M), descending powers (``[1.]`` if empty)."""
-    if M.size == 0:
-        return np.array([1.0])
-    return np.real(np.poly(M))
-
-
-def _eig(M: np.ndarray) -> np.ndarray:
-    if M.size == 0:
-        return np.zeros(0, dtype=complex)
-    return np.linalg.eigvals(M).astype(complex)
-
-
-def sort_roots(z: np.ndarray) -> np.ndarray:
-    """Roots sorted by real part, then imaginary part (a stable, documented order)."""
-    z = np.asarray(z, dtype=complex).ravel()
-    return z[np.lexsort((z.imag, z.real))]
-
-
-def is_stable(lam: complex, rtol: float = DEFAULT_RTOL) -> bool:
-    """True when Re(lam) < -rtol * max(1, |lam|) (strictly in the open left half plane)."""
-    return bool(lam.real < -rtol * max(1.0, abs(lam)))
-
-
-def as_system(plant: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, list, list, list]:
-    """Normalise a plant to (A, B, C, states, inputs, outputs).
-
-    Parameters
-    ----------
-    plant : flightsim.autopilots.plant.Plant, control.StateSpace, or (A, B, C) tuple
-        A continuous-time square system with D = 0. A transfer-matrix ``Plant`` is
-        realised as a state space first.
-
-    Returns
-    -------
-    tuple
-        ``(A, B, C, states, inputs, outputs)``.
-
-    Raises
-    ------
-    DecouplingInputError
-        Non-square, D != 0, discrete time, non-finite or inconsistent shapes.
-    """
-    if hasattr(plant, "as_ss") and callable(plant.as_ss):
-        plant = plant.as_ss()
-    if isinstance(plant, tuple):
-        if len(plant) != 3:
-            raise DecouplingInputError(f"expected a tuple (A, B, C), got {len(plant)} items")
-        A, B, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in plant)
-        D = np.zeros((C.shape[0], B.shape[1]))
-        states = [f"x{i}" for i in range(A.shape[0])]
-        inputs = [f"u{i}" for i in range(B.shape[1])]
-        outputs = [f"y{i}" for i in range(C.shape[0])]
-    elif hasattr(plant, "A") and hasattr(plant, "state_labels"):
-        if getattr(plant, "dt", 0) not in (0, None):
-            raise DecouplingInputError(
-                f"expected a continuous-time system, got dt = {plant.dt}; the stability "
-                "classification here is for the s-plane"
-            )
-        A, B, C, D = (np.asarray(M, dtype=float) for M in (plant.A, plant.B, plant.C, plant.D))
-        states = list(plant.state_labels)
-        inputs = list(plant.input_labels)
-        outputs = list(plant.output_labels)
-    else:
-        raise DecouplingInputError(
-            f"expected a Plant, a control.StateSpace or an (A, B, C) tuple, got {type(plant)!r}"
-        )
-    n = A.shape[0]
-    if A.shape != (n, n) or B.shape[0] != n or C.shape[1] != n:
-        raise DecouplingInputError(
-            f"inconsistent shapes: A {A.shape}, B {B.shape}, C {C.shape} (expected n x n, "
-            "n x m, m x n)"
-        )
-    if B.shape[1] != C.shape[0]:
-        raise DecouplingInputError(
-            f"decoupling needs as many inputs as outputs, got {B.shape[1]} inputs and "
-            f"{C.shape[0]} outputs"
-        )
-    if n == 0 or B.shape[1] == 0:
-        raise DecouplingInputError("the system needs at least one state and one input")
-    if not all(np.all(np.isfinite(M)) for M in (A, B, C, D)):
-        raise DecouplingInputError("A, B, C and D must be finite")
-    if np.any(D != 0):
-        raise DecouplingInputError(
-            "the plant has direct feedthrough (D != 0); this theory needs y = C x "
-            f"(max |D| = {np.abs(D).max():.3g})"
-        )
-    return A, B, C, states, inputs, outputs
-
-
-# ------------------------------------------------------------------ Falb-Wolovich part
-
-
-def relative_degrees(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray, outputs: Sequence[str] | None = None,
-    rtol: float = DEFAULT_RTOL,
-) -> tuple[int, ...]:
-    """The relative degrees d_i: the smallest k in 0..n-1 with C_i A^k B != 0.
-
-    Parameters
-    ----------
-    A, B, C : numpy.ndarray
-        The system (n x n, n x m, m x n).
-    outputs : sequence of str, optional
-        Output names for messages.
-    rtol : float
-        C_i A^k B counts as zero when its norm is <= rtol ||C_i|| ||A^k|| ||B||.
-
-    Returns
-    -------
-    tuple of int
-
-    Raises
-    ------
-    NotDecouplableError
-        When an output is reached by no input (C_i A^k B = 0 for all k < n).
-    """
-    rtol = _check_rtol(rtol)
-    n, m = A.shape[0], C.shape[0]
-    names = list(outputs) if outputs is not None else [f"y{i}" for i in range(m)]
-    nb = np.linalg.norm(B, 2)
-    d: list[int] = []
-    dead: list[str] = []
-    for i in range(m):
-        row = C[i].copy()
-        ci = np.linalg.norm(row)
-        Ak = np.eye(n)
-        found = None
-        for k in range(n):
-            if np.linalg.norm(row @ B) > rtol * ci * np.linalg.norm(Ak, 2) * nb and ci > 0:
-                found = k
-                break
-            row = row @ A
-            Ak = Ak @ A
-        if found is None:
-            dead.append(names[i])
-        else:
-            d.append(found)
-    if dead:
-        raise NotDecouplableError(
-            f"output(s) {', '.join(map(repr, dead))} are not affected by any input "
-            f"(C_i A^k B = 0 for k = 0..{n - 1}, rtol = {rtol:g}); no state feedback can "
-            "decouple a system with an unreachable output",
-            dead,
-            "unreachable-output",
-        )
-    return tuple(d)
-
-
-def decoupling_matrices(
-    A: np.ndarray, B: np.ndarray, C: np.ndarray, outputs: Sequence[str] | None = None,
-    rtol: float = DEFAULT_RTOL,
-) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
-    """Relative degrees, D* and A*, with the Falb-Wolovich decouplability test.
-
-    Parameters
-    ----------
-    A, B, C : numpy.ndarray
-        The system.
-    outputs : sequence of str, optional
-        Output names for messages.
-    rtol : float
-        Relative tolerance (module docstring).
-
-    Returns
-    -------
-    d : tuple of int
-        Relative degrees.
-    Dstar : numpy.ndarray
-        m x m, rows C_i A^{d_i} B.
-    Astar : numpy.ndarray
-        m x n, rows C_i A^{d_i + 1}.
-
-    Raises
-    ------
-    NotDecouplableError
-        When D* is singular; the message names the outputs whose rows are dependent
-        and the dependency found.
-    """
-    m = C.shape[0]
-    names = list(outputs) if outputs is not None else [f"y{i}" for i in range(m)]
-    d = relative_degrees(A, B, C, names, rtol)
-    rows = []
-    for i in range(m):
-        rows.append(C[i] @ np.linalg.matrix_power(A, d[i]))
-    Cd = np.array(rows)
-    Dstar = Cd @ B
-    Astar = Cd @ A
-    scaled = Dstar / np.linalg.norm(Dstar, axis=1, keepdims=True)
-    U, s, _ = np.linalg.svd(scaled)
-    null = s <= rtol * s[0]
-    if np.any(null):
-        Un = U[:, null]
-        weight = np.max(np.abs(Un), axis=1)
-        involved = [names[i] for i in range(m) if weight[i] > 1e-6 * weight.max()]
-        u = Un[:, 0] / Un[np.argmax(np.abs(Un[:, 0])), 0]
-        terms = " + ".join(
-            f"({u[i]:.4g})*row[{names[i]!r}]" for i in range(m) if abs(u[i]) > 1e-6
-        )
-        raise NotDecouplableError(
-            f"not decouplable: D* (rows C_i A^d_i B, d = {list(d)}) is singular; the rows of "
-            f"output(s) {', '.join(map(repr, involved))} are linearly dependent "
-            f"(unit-scaled rows: {terms} = 0; singular values {np.array2string(s, precision=3)},"
-            f" smallest <= rtol * largest with rtol = {rtol:g})",
-            involved,
-            "dependent-rows",
-            Dstar,
-            s,
-        )
-    return d, Dstar, Astar
-
-
-# ------------------------------------------------------------------------- Gilbert part
+from flightsim.autopilots.decouplability import (
+    DecouplingInputError,
+    DecouplingNumericsError,
+    as_system,
+    check_rtol,
+    consistency_tol,
+    decoupling_matrices,
+)
+from flightsim.autopilots.subspaces import (
+    DEFAULT_RTOL,
+    charpoly,
+    controllable_basis,
+    controllable_split,
+    eigenvalues,
+    is_stable,
+    rdiv,
+    sort_roots,
+)
 
 
 @dataclass(frozen=True)
@@ -489,7 +89,7 @@ class ChannelBlock:
     @property
     def zeros(self) -> np.ndarray:
         """Roots of alpha_i(s): the zeros channel i keeps under every decoupling law."""
-        return sort_roots(_eig(self.A[self.d + 1 :, self.d + 1 :]))
+        return sort_roots(eigenvalues(self.A[self.d + 1 :, self.d + 1 :]))
 
 
 @dataclass(frozen=True)
@@ -691,7 +291,7 @@ def gilbert_structure(plant: Any, rtol: float = DEFAULT_RTOL) -> GilbertStructur
     plant : Plant, control.StateSpace or (A, B, C)
         A continuous-time system with as many inputs as outputs and D = 0.
     rtol : float
-        Relative tolerance of the rank decisions (module docstring).
+        Relative tolerance of the rank decisions (:mod:`~flightsim.autopilots.subspaces`).
 
     Returns
     -------
@@ -706,10 +306,10 @@ def gilbert_structure(plant: Any, rtol: float = DEFAULT_RTOL) -> GilbertStructur
     DecouplingNumericsError
         The CD form could not be built consistently at any tolerance of the ladder.
     """
-    rtol = _check_rtol(rtol)
+    rtol = check_rtol(rtol)
     A, B, C, states, inputs, outputs = as_system(plant)
     n, m = A.shape[0], B.shape[1]
-    chk = _check_tol(rtol)
+    chk = consistency_tol(rtol)
     d, Dstar, Astar = decoupling_matrices(A, B, C, outputs, rtol)
 
     # Step 3 (tau_1): integrator-decoupled system, D_bar = I and A*_bar = 0.
@@ -749,7 +349,7 @@ def gilbert_structure(plant: Any, rtol: float = DEFAULT_RTOL) -> GilbertStructur
         sl = slice(start, start + p_i)
         Ai = A_cd[sl, sl]
         bi = B_cd[sl, i]
-        alpha = _charpoly(Ai[d[i] + 1 :, d[i] + 1 :])
+        alpha = charpoly(Ai[d[i] + 1 :, d[i] + 1 :])
         q = np.concatenate([alpha, np.zeros(d[i] + 1)])
         pi = -q[1:]
         if controllable_basis(Ai, bi[:, None], sub_rtol).shape[1] != p_i:
@@ -792,10 +392,10 @@ def gilbert_structure(plant: Any, rtol: float = DEFAULT_RTOL) -> GilbertStructur
         channels=tuple(channels),
         p_coupled=p_coupled,
         p_uncontrollable=p_unc,
-        alpha_coupled=_charpoly(A_coupled),
-        alpha_uncontrollable=_charpoly(A_unc),
-        coupled_modes=sort_roots(_eig(A_coupled)),
-        uncontrollable_modes=sort_roots(_eig(A_unc)),
+        alpha_coupled=charpoly(A_coupled),
+        alpha_uncontrollable=charpoly(A_unc),
+        coupled_modes=sort_roots(eigenvalues(A_coupled)),
+        uncontrollable_modes=sort_roots(eigenvalues(A_unc)),
         Fu_basis=Fu,
         cd_residual=residual,
         rtol=rtol,
@@ -853,7 +453,7 @@ def _cd_form(
     Q_coupled = np.linalg.svd(Nstack, full_matrices=True)[0][:, p_sum:].T
     Q = np.vstack([*Q_blocks, Q_coupled])
     T = np.vstack([Q @ L1.T, L2.T])
-    Tinv = np.hstack([_rdiv(L1, Q), L2])
+    Tinv = np.hstack([rdiv(L1, Q), L2])
     A_cd = T @ A_id @ Tinv
     B_cd = T @ B_id
     C_cd = C @ Tinv

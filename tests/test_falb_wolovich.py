@@ -15,16 +15,10 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
-from flightsim.autopilots.falb_wolovich import (
-    DecouplingInputError,
-    NotDecouplableError,
-    NotStablyDecouplableError,
-    add_arguments,
-    design,
-    gilbert_structure,
-    parse_poles,
-    run,
-)
+from flightsim.autopilots.decouplability import DecouplingInputError, NotDecouplableError
+from flightsim.autopilots.falb_wolovich import NotStablyDecouplableError, design
+from flightsim.autopilots.falb_wolovich_command import add_arguments, parse_poles, run
+from flightsim.autopilots.gilbert import gilbert_structure
 from flightsim.autopilots.plant import load_plant
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
@@ -463,7 +457,7 @@ def test_not_decouplable_unreachable_output():
     A, B, C = cd_system(rng, [0, 0], [[], []], [], [-1.0, -2.0])
     # An output that sees only the uncontrollable part: C_2 in the left null space of
     # the controllability matrix.
-    from flightsim.autopilots.gilbert import controllable_basis
+    from flightsim.autopilots.subspaces import controllable_basis
 
     L1 = controllable_basis(A, B)
     c = rng.normal(size=A.shape[0])

@@ -45,7 +45,7 @@ _PLUGGED = ("flightsim.cli.trim", "flightsim.cli.jsbsim", "flightsim.cli.fly", "
             "flightsim.cli.campaign")
 #: design methods: (subcommand, module with add_arguments(parser) and run(plant, args))
 _DESIGNS = (
-    ("falb-wolovich", "flightsim.autopilots.falb_wolovich"),
+    ("falb-wolovich", "flightsim.autopilots.falb_wolovich_command"),
     ("boksenbom-hood", "flightsim.autopilots.boksenbom_hood_command"),
     ("pairing", "flightsim.autopilots.pairing"),
     ("sequential", "flightsim.autopilots.loops"),
