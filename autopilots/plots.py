@@ -208,7 +208,7 @@ def sigma_png(sv: dict, path: str | Path, title: str | None = None) -> Path:
     ----------
     sv : dict
         ``omega``, ``S`` and ``T`` (N x n, largest first), as
-        :func:`flightsim.autopilots.margins.sensitivity_sigma` returns.
+        :func:`flightsim.autopilots.loop_frequency.sensitivity_sigma` returns.
     path : str or Path
     title : str, optional
 
