@@ -24,7 +24,7 @@ What can go wrong is what this module reports:
   errors ``-(I + AC)^-1 A C* u`` and ``-(I + AC)^-1 A* v`` (eqs 3-2, 3-3).
 
 Every transfer function is handled exactly in factored form
-(:mod:`flightsim.autopilots.transfer_matrix`) with exact common factors
+(:mod:`flightsim.autopilots.transfer_matrix`, :mod:`flightsim.autopilots.zpk`) with exact common factors
 cancelled to a relative tolerance of 1e-6 (``tol``).  The document's
 engineering cancellation of "essentially equal" left-half-plane factors is
 applied only to the *displayed* channel open loops (``Y_o_simplified``,
@@ -50,12 +50,8 @@ import control as ct
 import numpy as np
 from flightsim.autopilots.boksenbom_hood_result import BoksenbomHoodError, BoksenbomHoodResult, CrossFeedEdit
 from flightsim.autopilots.plant import Plant
-from flightsim.autopilots.transfer_matrix import (
-    CANCEL_TOL,
-    TransferMatrix,
-    TransferMatrixError,
-    Zpk,
-)
+from flightsim.autopilots.transfer_matrix import TransferMatrix
+from flightsim.autopilots.zpk import CANCEL_TOL, TransferMatrixError, Zpk
 
 __all__ = ["design", "lead_lag"]
 

@@ -14,11 +14,7 @@ from flightsim.autopilots.boksenbom_hood_result import BoksenbomHoodError, Bokse
 from flightsim.autopilots.controllers import ControllerFileError, load_controller
 from flightsim.autopilots.plant import Plant
 from flightsim.autopilots.plots import magnitude_matrix_png, step_response_matrix_png
-from flightsim.autopilots.transfer_matrix import (
-    CANCEL_TOL,
-    TransferMatrixError,
-    Zpk,
-)
+from flightsim.autopilots.zpk import CANCEL_TOL, TransferMatrixError, Zpk
 
 
 def _coeffs(text: str, what: str) -> list[float]:

@@ -10,10 +10,8 @@ from typing import Any
 import control as ct
 import numpy as np
 from flightsim.autopilots import margins as mg
-from flightsim.autopilots.transfer_matrix import (
-    TransferMatrix,
-    Zpk,
-)
+from flightsim.autopilots.transfer_matrix import TransferMatrix
+from flightsim.autopilots.zpk import Zpk
 
 
 class BoksenbomHoodError(ValueError):
@@ -97,7 +95,7 @@ class BoksenbomHoodResult:
     """Everything the transfer-matrix non-interacting design computed.
 
     Matrices are :class:`~flightsim.autopilots.transfer_matrix.TransferMatrix`,
-    scalar transfer functions :class:`~flightsim.autopilots.transfer_matrix.Zpk`
+    scalar transfer functions :class:`~flightsim.autopilots.zpk.Zpk`
     (exact, common factors cancelled).  Indices are 0-based.
 
     Attributes

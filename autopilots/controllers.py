@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from flightsim.autopilots.transfer_matrix import TransferMatrixError, Zpk
+from flightsim.autopilots.zpk import TransferMatrixError, Zpk
 
 #: where the package keeps its controller files (``--controller NAME``)
 CONTROLLERS_DIR = Path(__file__).parent / "data" / "controllers"

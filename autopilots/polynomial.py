@@ -3,7 +3,7 @@ polynomial algebra of the design library.
 
 A polynomial is kept as ``gain * prod(s - r)``: products join root lists (no rounding, so a
 repeated root stays exact), sums go through coefficients. Two roots are one factor when
-``|a - b| <= tol * max(1, |b|)`` (:func:`match_roots`). :class:`~flightsim.autopilots.transfer_matrix.Zpk`
+``|a - b| <= tol * max(1, |b|)`` (:func:`match_roots`). :class:`~flightsim.autopilots.zpk.Zpk`
 (cancelled rational functions) and the coupling numerators of :mod:`flightsim.autopilots.coupling`
 (:class:`Rational`, a numerator and denominator kept with their own gains) are built on it.
 """

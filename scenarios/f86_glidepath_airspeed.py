@@ -51,9 +51,9 @@ from flightsim.analysis.linearize import LinearModel, linearize
 from flightsim.analysis.trim import TrimPoint, trim
 from flightsim.autopilots import boksenbom_hood as bh
 from flightsim.autopilots import boksenbom_hood_result as bhr
-from flightsim.autopilots.base import LinearAutopilot
 from flightsim.autopilots.controllers import load_controller
-from flightsim.autopilots.transfer_matrix import Zpk
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
+from flightsim.autopilots.zpk import Zpk
 from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.flight import Flight
 from flightsim.closedloop.profiles import Step

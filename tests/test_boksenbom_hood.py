@@ -26,7 +26,8 @@ from flightsim.autopilots.boksenbom_hood_result import (
     ImproperControllerError,
 )
 from flightsim.autopilots.plant import plant_from_dict
-from flightsim.autopilots.transfer_matrix import TransferMatrix, TransferMatrixError, Zpk
+from flightsim.autopilots.transfer_matrix import TransferMatrix
+from flightsim.autopilots.zpk import TransferMatrixError, Zpk
 
 F86_FILE = Path(__file__).parents[1] / "autopilots" / "data" / "plants" / "f86_darcy.toml"
 DATA = tomllib.loads(F86_FILE.read_text())
