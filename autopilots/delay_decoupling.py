@@ -14,7 +14,7 @@ the law then leaves alone.
 The delay states are not measured: the law runs them itself (they are a function of its own
 past outputs), so the result is a dynamic controller (:meth:`DelayDecoupling.controller`, a
 continuous state space with inputs ``<y>_cmd`` then the plant states; a
-:class:`flightsim.autopilots.base.LinearAutopilot` samples it). On the nominal linear model
+:class:`flightsim.autopilots.linear_autopilot.LinearAutopilot` samples it). On the nominal linear model
 with the modelled delay the closed loop is exactly diagonal; how much of that survives a
 delay other than the modelled one, sampled at the control rate, is what
 :func:`sampled_step_peaks` measures (an exact zero-order-hold simulation of the linear loop

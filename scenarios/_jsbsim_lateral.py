@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 from flightsim.autopilots import falb_wolovich as fw
-from flightsim.autopilots.base import LinearAutopilot
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
 from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.profiles import Step
 from flightsim.core.units import DEG

@@ -21,7 +21,7 @@ from typing import Any
 from flightsim.analysis.linearize import linearize
 from flightsim.analysis.trim import TrimPoint, trim
 from flightsim.autopilots import sequential as sq
-from flightsim.autopilots.base import LinearAutopilot
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
 from flightsim.autopilots.pseudo_controls import PseudoControl
 from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.flight import Flight

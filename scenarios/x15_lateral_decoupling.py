@@ -81,7 +81,7 @@ from flightsim.analysis.linearize import LinearModel, linearize
 from flightsim.analysis.trim import TrimPoint, trim
 from flightsim.autopilots import delay_decoupling as dd
 from flightsim.autopilots import falb_wolovich as fw
-from flightsim.autopilots.base import LinearAutopilot
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
 from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.flight import Flight
 from flightsim.closedloop.profiles import Step

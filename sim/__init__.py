@@ -18,7 +18,7 @@ _API = {
     "fly": ("flightsim.closedloop.flight", "fly"),
     "record": ("flightsim.recording.recorder", "record_closed_loop"),
     "record_flight_log": ("flightsim.recording.recorder", "record_flight_log"),
-    "LinearAutopilot": ("flightsim.autopilots.base", "LinearAutopilot"),
+    "LinearAutopilot": ("flightsim.autopilots.linear_autopilot", "LinearAutopilot"),
     **{name: ("flightsim.closedloop.profiles", name)
        for name in ("Profile", "Constant", "Step", "Doublet", "Ramp", "Table")},
 }

@@ -22,21 +22,17 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.linalg
-from flightsim.autopilots import base
+from flightsim.autopilots import base, linear_autopilot, registry, roll_sideslip_hold
 from flightsim.autopilots import sequential as sq
-from flightsim.autopilots.base import (
-    Autopilot,
-    AutopilotError,
-    LinearAutopilot,
-    OperatingPoint,
-    RollSideslipHold,
-)
+from flightsim.autopilots.base import Autopilot, AutopilotError, OperatingPoint
 from flightsim.autopilots.boksenbom_hood import design as bh_design
 from flightsim.autopilots.boksenbom_hood import lead_lag
 from flightsim.autopilots.boksenbom_hood_result import CrossFeedEdit
 from flightsim.autopilots.falb_wolovich import design as fw_design
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
 from flightsim.autopilots.plant import load_plant
-from flightsim.autopilots.transfer_matrix import Zpk
+from flightsim.autopilots.roll_sideslip_hold import RollSideslipHold
+from flightsim.autopilots.zpk import Zpk
 
 DATA = Path(__file__).parent / "data"
 PLANTS_DIR = Path(__file__).parents[1] / "autopilots" / "data" / "plants"
@@ -304,7 +300,7 @@ def test_roll_sideslip_hold_law_and_its_linear_twin():
 def _install_fake_distribution(tmp_path: Path, monkeypatch) -> None:
     pkg = tmp_path / "fake_ap_pkg.py"
     pkg.write_text(
-        "from flightsim.autopilots.base import LinearAutopilot\n"
+        "from flightsim import LinearAutopilot\n"
         "def gains(k=1.0, rate_hz=20.0):\n"
         "    '''A one-gain roll damper from a third party.'''\n"
         "    return LinearAutopilot.from_gains([[k]], [], ['p'], ['aileron'], rate_hz)\n"
@@ -325,25 +321,25 @@ def _install_fake_distribution(tmp_path: Path, monkeypatch) -> None:
 
 
 def test_registry_builtins_and_entry_points(tmp_path, monkeypatch):
-    names = [i.name for i in base.available()]
+    names = [i.name for i in registry.available()]
     assert names[:2] == ["linear", "roll-sideslip-hold"]
-    hold = base.create("roll-sideslip-hold", k_phi=-1.0, k_p=0.1, k_beta=1.0, k_r=0.5)
+    hold = registry.create("roll-sideslip-hold", k_phi=-1.0, k_p=0.1, k_beta=1.0, k_r=0.5)
     assert isinstance(hold, RollSideslipHold)
     _install_fake_distribution(tmp_path, monkeypatch)
-    info = {i.name: i for i in base.available()}
+    info = {i.name: i for i in registry.available()}
     assert info["roll-damper"].origin == "fake-ap-pkg 1.2"
     assert info["roll-damper"].summary == "A one-gain roll damper from a third party."
     assert info["broken"].loadable is False and "failed to load" in info["broken"].summary
-    shadow = [i for i in base.available() if i.name == "linear"]
+    shadow = [i for i in registry.available() if i.name == "linear"]
     assert [s.origin for s in shadow] == ["built-in", "fake-ap-pkg 1.2"]
     assert shadow[1].loadable is False
-    ap = base.create("roll-damper", k=0.25)
+    ap = registry.create("roll-damper", k=0.25)
     assert ap.measurements == ("p",) and ap.law.D[0, 0] == 0.25
-    assert base.load("linear") is LinearAutopilot  # built-ins cannot be shadowed
+    assert registry.load("linear") is LinearAutopilot  # built-ins cannot be shadowed
     with pytest.raises(AutopilotError, match="returned str, not an Autopilot"):
-        base.create("bad")
+        registry.create("bad")
     with pytest.raises(AutopilotError, match="unknown autopilot 'nope'; known: .*roll-damper"):
-        base.load("nope")
+        registry.load("nope")
 
 
 def test_cli_autopilots_list(capsys):
@@ -360,8 +356,9 @@ def test_cli_autopilots_list(capsys):
     assert "linear" in capsys.readouterr().out
 
 
-def test_protocol_module_imports_no_simulator():
-    tree = ast.parse(Path(base.__file__).read_text())
+@pytest.mark.parametrize("module", [base, linear_autopilot, roll_sideslip_hold, registry])
+def test_protocol_modules_import_no_simulator(module):
+    tree = ast.parse(Path(module.__file__).read_text())
     mods = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
     mods += [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module]
     sim = [m for m in mods if m.startswith("flightsim") and not m.startswith("flightsim.autopilots")]

@@ -22,8 +22,9 @@ import numpy as np
 import pytest
 from flightsim.analysis.linearize import linearize
 from flightsim.analysis.trim import trim
-from flightsim.autopilots.base import LinearAutopilot, RollSideslipHold
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
 from flightsim.autopilots.lqi import lqi_law
+from flightsim.autopilots.roll_sideslip_hold import RollSideslipHold
 from flightsim.closedloop.flight import fly
 from flightsim.closedloop.profiles import Step
 from flightsim.core import dynamics as dyn

@@ -18,8 +18,10 @@ import numpy as np
 import pytest
 from flightsim.analysis.linearize import linearize
 from flightsim.analysis.trim import trim
-from flightsim.autopilots.base import Autopilot, LinearAutopilot, RollSideslipHold
+from flightsim.autopilots.base import Autopilot
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
 from flightsim.autopilots.lqi import lqi_law
+from flightsim.autopilots.roll_sideslip_hold import RollSideslipHold
 from flightsim.closedloop import flight as fl
 from flightsim.closedloop.flight import FlightError, fly
 from flightsim.closedloop.profiles import (

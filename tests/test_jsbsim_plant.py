@@ -29,7 +29,8 @@ os.environ.setdefault("JSBSIM_DEBUG", "0")
 
 from flightsim.analysis.linearize import linearize  # noqa: E402
 from flightsim.autopilots import falb_wolovich as fw  # noqa: E402
-from flightsim.autopilots.base import Autopilot, LinearAutopilot  # noqa: E402
+from flightsim.autopilots.base import Autopilot  # noqa: E402
+from flightsim.autopilots.linear_autopilot import LinearAutopilot  # noqa: E402
 from flightsim.closedloop.flight import FlightError, fly  # noqa: E402
 from flightsim.closedloop.profiles import Step  # noqa: E402
 from flightsim.core.model import load_aircraft  # noqa: E402

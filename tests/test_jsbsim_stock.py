@@ -163,7 +163,7 @@ def test_linearize_json_is_a_plant_file_design_takes(tmp_path):
 
 # ------------------------------------------------------------------------------ dispersions
 def test_delayed_autopilot_returns_its_output_k_periods_late():
-    from flightsim.autopilots.base import LinearAutopilot
+    from flightsim.autopilots.linear_autopilot import LinearAutopilot
 
     inner = LinearAutopilot.from_gains(np.array([[1.0, 0.0]]), ["phi"], ["phi"], ["aileron"], 100.0)
     ap = DelayedAutopilot(inner, 2)

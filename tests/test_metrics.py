@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from flightsim.analysis.trim import trim
-from flightsim.autopilots.base import LinearAutopilot
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
 from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.flight import fly
 from flightsim.closedloop.profiles import Step

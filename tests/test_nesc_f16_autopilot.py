@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from flightsim.analysis.trim import trim
-from flightsim.autopilots.base import AutopilotError, create
+from flightsim.autopilots.base import AutopilotError
+from flightsim.autopilots.registry import create
 from flightsim.closedloop.flight import fly
 from flightsim.closedloop.profiles import Step
 from flightsim.core.model import load_aircraft

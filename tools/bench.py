@@ -69,7 +69,7 @@ def f86_setup(rate_hz: float):
     """
     from flightsim.analysis.linearize import linearize
     from flightsim.analysis.trim import trim
-    from flightsim.autopilots.base import LinearAutopilot
+    from flightsim.autopilots.linear_autopilot import LinearAutopilot
     from flightsim.autopilots.lqi import lqi_law
     from flightsim.closedloop.profiles import Step
     from flightsim.core.model import load_aircraft

@@ -36,7 +36,7 @@ def x15_setup(rate_hz: float):
     """The packed X-15, its reference trim, the LQI law and the command profiles."""
     from flightsim.analysis.linearize import linearize
     from flightsim.analysis.trim import trim
-    from flightsim.autopilots.base import LinearAutopilot
+    from flightsim.autopilots.linear_autopilot import LinearAutopilot
     from flightsim.autopilots.lqi import lqi_law
     from flightsim.closedloop.profiles import Doublet, Step
     from flightsim.core.model import load_aircraft

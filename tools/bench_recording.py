@@ -50,7 +50,7 @@ def x15_closed_loop(seconds: float):
     """A function flying the X-15 LQI flight on a path, and the flight's channels."""
     from flightsim.analysis.linearize import linearize
     from flightsim.analysis.trim import trim
-    from flightsim.autopilots.base import LinearAutopilot
+    from flightsim.autopilots.linear_autopilot import LinearAutopilot
     from flightsim.autopilots.lqi import lqi_law
     from flightsim.closedloop.flight import fly
     from flightsim.closedloop.profiles import Step

@@ -13,7 +13,7 @@ import json
 
 def _cmd_list(args) -> int:
     # lazy: python-control; building the parser must not import it
-    from flightsim.autopilots.base import available
+    from flightsim.autopilots.registry import available
 
     infos = available()
     if args.json:

@@ -325,7 +325,8 @@ def load_autopilot(spec: str) -> Callable:
         The name is unknown, or the file or its class cannot be loaded.
     """
     # lazy: python-control, for --autopilot only
-    from flightsim.autopilots.base import AutopilotError, load
+    from flightsim.autopilots.base import AutopilotError
+    from flightsim.autopilots.registry import load
 
     path, sep, cls = spec.rpartition(":")
     if sep and path.endswith(".py"):
