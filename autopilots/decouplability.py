@@ -249,6 +249,3 @@ def decoupling_matrices(
             s,
         )
     return d, Dstar, Astar
-
-
-# ------------------------------------------------------------------------- Gilbert part

@@ -1,7 +1,7 @@
 """``flightsim autopilots list [--json]``: the autopilot plugins, built-in and installed.
 
 A command-line module of its own so that building the ``flightsim`` parser does not import
-:mod:`flightsim.autopilots.base` (and python-control with it); the listing
+:mod:`flightsim.autopilots.registry` (and python-control with it); the listing
 imports it when it runs.
 """
 
