@@ -12,7 +12,7 @@ from flightsim.analysis.identify import identify
 from flightsim.analysis.linear_source import FlightPoint, IdentificationError, MassGeometry, source_from_plant
 from flightsim.core.model import AircraftFileError, load_aircraft, resolve_aircraft_path
 from flightsim.core.units import DEG
-from flightsim.validation import output_file
+from flightsim.output_checks import output_file
 
 
 def register(subparsers) -> None:
@@ -46,7 +46,8 @@ def register(subparsers) -> None:
 
 def _cmd_identify(args) -> int:
     # lazy: python-control, for plant files only; the trim, which building the parser must not import
-    from flightsim.analysis.trim import FlightCondition, TrimError, trim
+    from flightsim.analysis.flight_condition import FlightCondition
+    from flightsim.analysis.trim import TrimError, trim
     from flightsim.autopilots.plant import PlantFileError
 
     try:
