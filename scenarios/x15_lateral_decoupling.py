@@ -81,10 +81,10 @@ from flightsim.analysis.linearize import LinearModel, linearize
 from flightsim.analysis.trim import TrimPoint, trim
 from flightsim.autopilots import delay_decoupling as dd
 from flightsim.autopilots import falb_wolovich as fw
-from flightsim.autopilots.base import LinearAutopilot
+from flightsim.autopilots.linear_autopilot import LinearAutopilot
 from flightsim.closedloop import metrics as mt
-from flightsim.closedloop.flight import Flight
 from flightsim.closedloop.profiles import Step
+from flightsim.closedloop.records import Flight
 from flightsim.core.model import load_aircraft
 from flightsim.core.params import Params, build
 from flightsim.core.units import DEG

@@ -34,7 +34,7 @@ from the sampled signal, exactly for a signal linear over each frame.
 Usage::
 
     from flightsim.jsbsim.runner import fly_jsbsim
-    from flightsim.jsbsim.stock import stock_x15_plant
+    from flightsim.jsbsim.stock_x15 import stock_x15_plant
     from flightsim.jsbsim.stock_trim import trim_stock_x15
     flight = fly_jsbsim(params, tp, autopilot, {"phi": Step(0.0175, 1.0)}, 30.0, 1 / 400)
     x15 = stock_x15_plant(1 / 400)
