@@ -20,6 +20,15 @@ delay other than the modelled one, sampled at the control rate, is what
 :func:`sampled_step_peaks` measures (an exact zero-order-hold simulation of the linear loop
 with a computation delay in fractions of a frame).
 
+:func:`design_integral` adds integral action: the plant (with its delay model) is augmented
+with the integrals of the decoupled outputs, ``xi_i' = y_i``, and decoupled on ``xi`` with one
+more root per channel. With ``lambda_i`` equal to the constant term of the channel's
+polynomial, the law's terms on ``xi`` and on the integrated command combine into
+``G * integral(y_cmd - y)``: the nominal closed loop is still exactly diagonal, ``y_i =
+a_i0 / p_i(s) y_cmd_i``, and a constant moment error (any constant disturbance that keeps the
+loop stable) leaves no steady off-axis offset, since the integrators run until both outputs
+meet their commands.
+
 Why not a discrete design with the delay as a state: at the control rate the sampled plant
 has sampling zeros outside the unit circle (about -3.6 for a channel of continuous relative
 degree 3, Astrom, Hagander & Sternby 1984), which every discrete decoupling law keeps as
@@ -41,7 +50,8 @@ import scipy.linalg
 from flightsim.autopilots import falb_wolovich as fw
 from flightsim.autopilots import margins as mg
 
-__all__ = ["Candidate", "DelayDecoupling", "augment_with_delay", "design", "loop_at_plant_input",
+__all__ = ["Candidate", "DelayDecoupling", "IntegralDecoupling", "augment_with_delay",
+           "augment_with_integrators", "design", "design_integral", "loop_at_plant_input",
            "choose", "sampled_step_peaks", "sampled_step_response", "search"]
 
 
@@ -189,6 +199,203 @@ def design(plant: ct.StateSpace, poles: Mapping[str, Sequence[complex]], tau_s: 
     r = -1.0 / tau_s if delay_root is None else float(delay_root)
     full = {y: [*p, r] for y, p in poles.items()}
     return DelayDecoupling(_plant(plant), float(tau_s), fw.design(aug, poles=full, dc_gain=dc_gain))
+
+
+def augment_with_integrators(plant: ct.StateSpace) -> ct.StateSpace:
+    """The plant with the integral of every output as a state (``xi_<y>' = y``, last) and as its
+    outputs instead of ``y`` (named ``xi_<y>``)."""
+    plant = _plant(plant)
+    A, B, C = (np.asarray(M, float) for M in (plant.A, plant.B, plant.C))
+    n, m = B.shape
+    p = C.shape[0]
+    Aa = np.zeros((n + p, n + p))
+    Aa[:n, :n] = A
+    Aa[n:, :n] = C
+    Ba = np.vstack([B, np.zeros((p, m))])
+    Ca = np.hstack([np.zeros((p, n)), np.eye(p)])
+    outs = [f"xi_{y}" for y in plant.output_labels]
+    return ct.ss(Aa, Ba, Ca, np.zeros((p, m)), states=list(plant.state_labels) + outs,
+                 inputs=list(plant.input_labels), outputs=outs)
+
+
+@dataclass
+class IntegralDecoupling:
+    """A decoupling law with a delay model and integral action (:func:`design_integral`).
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        The design plant without the delay model and the integrators.
+    tau_s : float
+        The modelled delay.
+    design : FalbWolovichDesign
+        The law on the plant with delay model and integrators: ``u = F [x; d; xi] + G v``,
+        decoupling ``xi`` (its outputs are named ``xi_<y>``).
+    """
+
+    plant: ct.StateSpace
+    tau_s: float
+    design: fw.FalbWolovichDesign
+    command_filter_s: tuple[float, ...] = ()
+
+    @property
+    def n(self) -> int:
+        """Plant states."""
+        return self.plant.nstates
+
+    @property
+    def m(self) -> int:
+        """Plant inputs (= decoupled outputs)."""
+        return self.plant.ninputs
+
+    @property
+    def Fx(self) -> np.ndarray:
+        """Gain on the plant states."""
+        return self.design.F[:, :self.n]
+
+    @property
+    def Fd(self) -> np.ndarray:
+        """Gain on the (modelled) delay states."""
+        return self.design.F[:, self.n:self.n + self.m]
+
+    @property
+    def G(self) -> np.ndarray:
+        """Gain on the integrated command error ``integral(y_cmd - y)`` (= the design's ``G`` =
+        minus its gain on ``xi``)."""
+        return self.design.G
+
+    @property
+    def outputs(self) -> list[str]:
+        """Decoupled outputs (channel order)."""
+        return list(self.plant.output_labels)
+
+    def controller(self) -> ct.StateSpace:
+        """The law with its delay model and integrators: states ``delay_<input>`` then
+        ``int_<y>`` (``integral(y_cmd - y)``), inputs ``<y>_cmd`` then the plant states, outputs
+        the plant inputs.
+
+        ``u = Fx x + Fd d + G e``, ``tau d' = u - d``, ``e' = r - C x``: no direct path
+        from a command to the surfaces. ``r`` is the command itself, or with
+        ``command_filter_s`` the command through a critically damped second-order filter of
+        those time constants ``T_i`` (``r_i = y_cmd_i / (1 + s T_i)^2``; states ``filter_<y>``
+        and ``filter2_<y>`` after the integrators): the commanded response is slowed, the
+        feedback roots (what rejects a moment error) are not, and it stays diagonal.
+        """
+        m, n = self.m, self.n
+        C = np.asarray(self.plant.C, float)
+        T = self.command_filter_s
+        nf = 2 * m if T else 0
+        Ac = np.zeros((2 * m + nf, 2 * m + nf))
+        Bc = np.zeros((2 * m + nf, m + n))
+        Ac[:m, :m] = (self.Fd - np.eye(m)) / self.tau_s
+        Ac[:m, m:2 * m] = self.G / self.tau_s
+        Bc[:m, m:] = self.Fx / self.tau_s
+        Bc[m:2 * m, m:] = -C
+        if T:
+            for i, ti in enumerate(T):
+                f1, f2 = 2 * m + i, 3 * m + i
+                Ac[f1, f1] = Ac[f2, f2] = -1.0 / ti
+                Ac[f2, f1] = 1.0 / ti
+                Bc[f1, i] = 1.0 / ti
+                Ac[m + i, f2] = 1.0
+        else:
+            Bc[m:2 * m, :m] = np.eye(m)
+        Cc = np.hstack([self.Fd, self.G, np.zeros((m, nf))])
+        Dc = np.hstack([np.zeros((m, m)), self.Fx])
+        filt = ([f"filter_{y}" for y in self.outputs] + [f"filter2_{y}" for y in self.outputs]
+                if T else [])
+        return ct.ss(Ac, Bc, Cc, Dc,
+                     states=[f"delay_{u}" for u in self.plant.input_labels]
+                     + [f"int_{y}" for y in self.outputs] + filt,
+                     inputs=[f"{y}_cmd" for y in self.outputs] + list(self.plant.state_labels),
+                     outputs=list(self.plant.input_labels), name="integral_decoupling")
+
+    def closed_loop(self, delay: bool = True) -> ct.StateSpace:
+        """Commands to outputs, the controller on the plant with the modelled delay in front of
+        it (``delay=True``: exactly diagonal, ``a_i0 / p_i(s)``) or on the bare plant."""
+        P = augment_with_delay(self.plant, self.tau_s) if delay else self.plant
+        return _close(P, self.controller(), self.m, self.outputs)
+
+    def robustness(self, sigma: float = 0.0) -> mg.Robustness:
+        """Disk and delay margins at the plant input (the bare plant), :func:`loop_at_plant_input`."""
+        return mg.robustness([mg.LoopBreak("plant input", loop_at_plant_input(self.plant,
+                                                                              self.controller()),
+                                           list(self.plant.input_labels))], sigma)
+
+    def to_dict(self) -> dict:
+        """Plain data: the modelled delay, gains and the design's poles."""
+        return {"tau_s": self.tau_s, "states": list(self.plant.state_labels),
+                "Fx": self.Fx.tolist(), "Fd": self.Fd.tolist(), "G": self.G.tolist(),
+                "closed_loop_poles": [[float(z.real), float(z.imag)]
+                                      for z in self.design.closed_loop_poles]}
+
+
+def design_integral(plant: ct.StateSpace, poles: Mapping[str, Sequence[complex]], tau_s: float,
+                    command_filter_s: Mapping[str, float] | None = None) -> IntegralDecoupling:
+    """A Falb-Wolovich law with a first-order delay model of ``tau_s`` per input and integral
+    action on every output (see the module docstring).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Square, continuous, named (the states are what the law measures, the outputs what it
+        decouples).
+    poles : mapping output -> roots
+        Every root of the channel: d_i + 3 of them for a channel of Falb-Wolovich index d_i on
+        ``plant`` (one more for the delay model, one more for the integrator).
+    tau_s : float
+        The modelled loop delay, s.
+    command_filter_s : mapping output -> float, optional
+        Time constant (s, > 0) of a critically damped second-order command filter per output
+        (every output or none; :meth:`IntegralDecoupling.controller`).
+
+    Returns
+    -------
+    IntegralDecoupling
+        Unit steady-state gain in every channel.
+    """
+    P = _plant(plant)
+    aug = augment_with_integrators(augment_with_delay(P, tau_s))
+    outs = list(P.output_labels)
+    d = fw.design(aug, poles={f"xi_{y}": list(poles[y]) for y in outs},
+                  dc_gain={f"xi_{y}": 1.0 for y in outs})
+    n, m = P.nstates, P.ninputs
+    Fxi = d.F[:, n + m:]
+    if not np.allclose(Fxi, -d.G, rtol=1e-6, atol=1e-9 * max(1.0, float(np.abs(d.G).max()))):
+        # the structure makes them equal (xi enters only through the constant terms); a mismatch
+        # means a channel zero was cancelled into the constant term, and the law is not this form
+        raise fw.DecouplingInputError("design_integral: the law's gain on the output integrals is "
+                                      "not minus its command gain (a channel zero at the origin?)")
+    filt: tuple[float, ...] = ()
+    if command_filter_s:
+        missing = [y for y in outs if y not in command_filter_s]
+        if missing or set(command_filter_s) - set(outs):
+            raise fw.DecouplingInputError(f"command_filter_s: expected a time constant for each of "
+                                          f"{outs}, got {sorted(command_filter_s)}")
+        filt = tuple(float(command_filter_s[y]) for y in outs)
+        if not all(math.isfinite(t) and t > 0 for t in filt):
+            raise fw.DecouplingInputError(f"command_filter_s: expected positive time constants in "
+                                          f"s, got {dict(command_filter_s)}")
+    return IntegralDecoupling(P, float(tau_s), d, filt)
+
+
+def _close(P: ct.StateSpace, K: ct.StateSpace, m: int, outputs: list[str]) -> ct.StateSpace:
+    """Commands to outputs of a controller (inputs commands then every state of ``P``) on ``P``."""
+    A, B, C = (np.asarray(M, float) for M in (P.A, P.B, P.C))
+    n = A.shape[0]
+    Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (K.A, K.B, K.C, K.D))
+    nk = Bc.shape[1] - m
+    if nk > n:
+        raise ValueError("controller reads more states than the plant has")
+    # the controller reads the first nk states of P (the bare plant's; a delay model comes after)
+    S = np.zeros((nk, n))
+    S[:, :nk] = np.eye(nk)
+    Bv, Bx, Dv, Dx = Bc[:, :m], Bc[:, m:] @ S, Dc[:, :m], Dc[:, m:] @ S
+    Acl = np.block([[A + B @ Dx, B @ Cc], [Bx, Ac]])
+    Bcl = np.vstack([B @ Dv, Bv])
+    Ccl = np.hstack([C, np.zeros((C.shape[0], Ac.shape[0]))])
+    return ct.ss(Acl, Bcl, Ccl, np.zeros((C.shape[0], m)),
+                 inputs=[f"{y}_cmd" for y in outputs], outputs=outputs)
 
 
 def loop_at_plant_input(plant: ct.StateSpace, controller: ct.StateSpace) -> ct.StateSpace:

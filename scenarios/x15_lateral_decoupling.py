@@ -116,20 +116,44 @@ PHI_ACTUATOR_ROOT = -20.0
 BETA_ACTUATOR_ROOT = -5.0
 #: control rate, Hz (one RK4 step per frame)
 RATE_HZ = 200.0
-#: the robust law (autopilots/delay_decoupling.py): the loop delay it models, s, and its extra
-#: roots, as the search over them (tools/x15_robust_trade.py, delay_decoupling.search and
-#: .choose) picks: the sampled linear loop flown at 0, 1 and 2 frames of computation delay
-#: (flightsim's plant, JSBSim's, the campaign's upper end); among the candidates within
-#: SEARCH_TOLERANCE of the least worst-case off-axis peak, the largest disk margin, then delay
-#: margin, then the slowest roots. The pick: 7.5 ms (the hold's half frame plus one frame,
-#: JSBSim's), phi -60 (-80 gives the same margins; -20, today's, twice the peak per frame of
-#: mismatch), beta -5 (the rate limit, above; -3 loses disk margin)
+#: the delay-model law (autopilots/delay_decoupling.py, issue 19's first robust law): the loop
+#: delay it models, s, and its extra roots, as the search over them (tools/x15_robust_trade.py,
+#: delay_decoupling.search and .choose) picks: the sampled linear loop flown at 0, 1 and 2 frames
+#: of computation delay (flightsim's plant, JSBSim's, the campaign's upper end); among the
+#: candidates within SEARCH_TOLERANCE of the least worst-case off-axis peak, the largest disk
+#: margin, then delay margin, then the slowest roots. The pick: 7.5 ms (the hold's half frame
+#: plus one frame, JSBSim's), phi -60 (-80 gives the same margins; -20, today's, twice the peak
+#: per frame of mismatch), beta -5 (the rate limit, above; -3 loses disk margin)
 DESIGN_DELAY_S = 1.5 / RATE_HZ
-ROBUST_PHI_ROOT = -60.0
-ROBUST_BETA_ROOT = -5.0
+DELAY_PHI_ROOT = -60.0
+DELAY_BETA_ROOT = -5.0
 SEARCH_EXTRA_ROOTS = {"phi": [-20.0, -40.0, -60.0, -80.0], "beta": [-3.0, -5.0]}
 SEARCH_TAUS_S = [1.0 / RATE_HZ, 1.5 / RATE_HZ, 2.0 / RATE_HZ]
 SEARCH_TOLERANCE = 0.002
+#: the robust law, the one judged (autopilots/delay_decoupling.design_integral): the delay
+#: model above plus integral action on phi and beta, five roots per channel (Falb-Wolovich
+#: indices 4 + 4 on the plant with actuators, delay model and output integrals). Its own roots,
+#: not Parashar's (see the module docstring): phi a triple root at ROBUST_PHI_ROOT (rad/s), beta
+#: a triple at ROBUST_BETA_ROOT; each channel keeps the actuator root of the delay-model law
+#: (phi -60, beta -5) and the delay model's -1/tau. Picked by the search of
+#: tools/x15_robust_trade.py over INTEGRAL_SEARCH (the linear loop with the rolling- and
+#: yawing-moment derivatives off by two sigma of the default dispersions, then the campaign)
+ROBUST_PHI_ROOT = -10.0
+ROBUST_BETA_ROOT = -4.0
+#: the robust law's command filters, s (critically damped second order, per channel): they set
+#: how fast a command is followed, so the fast feedback roots above do not ask for large roll and
+#: yaw accelerations (an error in Ixz or a control derivative turns those into the other axis)
+ROBUST_COMMAND_FILTER_S = {"phi": 1.0, "beta": 1.0}
+INTEGRAL_SEARCH = {"phi": [-4.0, -6.0, -8.0, -10.0], "beta": [-1.0, -1.5, -2.0, -3.0]}
+
+
+def robust_roots(phi_root: float = ROBUST_PHI_ROOT, beta_root: float = ROBUST_BETA_ROOT,
+                 tau_s: float = DESIGN_DELAY_S) -> dict[str, list[complex]]:
+    """The robust law's five roots per channel from its triple roots (see ROBUST_PHI_ROOT)."""
+    return {"phi": [phi_root] * 3 + [DELAY_PHI_ROOT, -1.0 / tau_s],
+            "beta": [beta_root] * 3 + [DELAY_BETA_ROOT, -1.0 / tau_s]}
+
+
 #: short-period damping the pitch-rate damper is tuned for
 SHORT_PERIOD_DAMPING = 0.5
 #: the pass-criteria step, rad; when it starts, s; how long a flight lasts, s
@@ -184,7 +208,7 @@ class Law:
     design: fw.FalbWolovichDesign
     states: list[str]
     autopilot: LinearAutopilot
-    delay: dd.DelayDecoupling | None = None
+    delay: dd.DelayDecoupling | dd.IntegralDecoupling | None = None  # a law with states
 
 
 # ------------------------------------------------------------------------------ set-up
@@ -232,13 +256,14 @@ def pitch_damper_gain(tp: TrimPoint, zeta: float = SHORT_PERIOD_DAMPING) -> tupl
 
 
 def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
-    """The robust design (delay model), today's augmented design and the thesis's (no actuators),
-    each with the pitch damper."""
+    """The robust design (delay model and integral action), the delay-model design, today's
+    augmented design and the thesis's (no actuators), each with the pitch damper."""
     aug = linearize(tp, states=LAT + ACT, axes="stability", inputs=["aileron", "rudder"],
                     outputs=list(CHANNELS))
-    robust = dd.design(aug.sys, {"phi": [*PHI_ROOTS, ROBUST_PHI_ROOT],
-                                 "beta": [*BETA_ROOTS, ROBUST_BETA_ROOT]}, DESIGN_DELAY_S,
-                       dc_gain={"phi": 1.0, "beta": 1.0})
+    robust = dd.design_integral(aug.sys, robust_roots(), DESIGN_DELAY_S, ROBUST_COMMAND_FILTER_S)
+    delay = dd.design(aug.sys, {"phi": [*PHI_ROOTS, DELAY_PHI_ROOT],
+                                "beta": [*BETA_ROOTS, DELAY_BETA_ROOT]}, DESIGN_DELAY_S,
+                      dc_gain={"phi": 1.0, "beta": 1.0})
     lat = linearize(tp, states=LAT, axes="stability", inputs=["aileron", "rudder"],
                     outputs=list(CHANNELS))
     d_aug = fw.design(aug.sys, poles={"phi": [*PHI_ROOTS, PHI_ACTUATOR_ROOT],
@@ -246,7 +271,9 @@ def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
                       dc_gain={"phi": 1.0, "beta": 1.0})
     d_th = fw.design(lat.sys, poles={"phi": list(PHI_ROOTS), "beta": list(BETA_ROOTS)},
                      dc_gain={"phi": 1.0, "beta": 1.0})
-    return {"robust": _robust_law(robust, k_q),
+    return {"robust": _dynamic_law("robust", "robust: delay model and integral action", robust, k_q),
+            "delay": _dynamic_law("delay", f"delay model ({1e3 * delay.tau_s:g} ms), Parashar's roots",
+                                  delay, k_q),
             "augmented": _law("augmented", "designed with the actuators", d_aug, LAT + ACT, k_q),
             "thesis": _law("thesis", "thesis's design (no actuators)", d_th, LAT, k_q)}
 
@@ -265,8 +292,8 @@ def lateral_controller(law: Law) -> ct.StateSpace:
                  inputs=[f"{c}_cmd" for c in CHANNELS] + states, outputs=["aileron", "rudder"])
 
 
-def _robust_law(law: dd.DelayDecoupling, k_q: float) -> Law:
-    """The delay-model law (a dynamic controller: it runs its delay model) with the pitch damper."""
+def _dynamic_law(key: str, label: str, law, k_q: float) -> Law:
+    """A law that runs states of its own (delay model, integrators) with the pitch damper."""
     lat = law.controller()
     meas = [*LAT, *ACT, "q"]
     nc = lat.nstates
@@ -276,10 +303,9 @@ def _robust_law(law: dd.DelayDecoupling, k_q: float) -> Law:
     D[:2, :-1] = lat.D
     D[2, -1] = k_q
     sys_ = ct.ss(lat.A, B, C, D, inputs=[f"{c}_cmd" for c in CHANNELS] + meas, outputs=EFFECTORS,
-                 name="delay-decoupling-robust+pitch-damper")
+                 name=f"{lat.name}-{key}+pitch-damper")
     ap = LinearAutopilot(sys_, rate_hz=RATE_HZ, method="zoh")
-    return Law("robust", f"robust: designed with actuators and a {1e3 * law.tau_s:g} ms delay", law.design,
-               [*LAT, *ACT, *lat.state_labels], ap, law)
+    return Law(key, label, law.design, [*LAT, *ACT, *lat.state_labels], ap, law)
 
 
 def _law(key: str, label: str, d: fw.FalbWolovichDesign, states: list[str], k_q: float) -> Law:
@@ -345,7 +371,7 @@ class X15LateralDecoupling(Scenario):
         prog = options.progress
         where = Where.from_options(options)
         places = DEFAULT_PLACES if where.flat else (where,)
-        n_flights = 6 + (0 if not sweep else 4 * len(sweep)) + 1 + len(places)
+        n_flights = 8 + (0 if not sweep else 4 * len(sweep)) + 1 + len(places)
         prog.start(n_flights, "trim, linearize, design")
 
         params = where.build(load_aircraft("x15"))
@@ -367,11 +393,12 @@ class X15LateralDecoupling(Scenario):
                                                          law.design.closed_loop_poles]}
                                for k, law in laws.items()}
         res.add("design.closed_loop_stable", laws["robust"].design.closed_loop_stable, kind="true",
-                description="continuous design poles (Parashar's roots + actuator and delay-model "
-                            "roots) in the LHP")
+                description="continuous design poles (its own roots + the actuator, delay-model "
+                            "and integrator roots) in the LHP")
         res.add("design.relative_degrees", float(sum(laws["robust"].design.d)), unit="1",
-                description="sum of the relative degrees of the plant with actuators and delay "
-                            "model (3 + 3; 2 + 2 without the delay model, 1 + 1 without actuators)")
+                description="sum of the Falb-Wolovich indices of the plant with actuators, delay "
+                            "model and output integrals (4 + 4; 3 + 3 without the integrals, 2 + 2 "
+                            "without the delay model, 1 + 1 without actuators)")
         rob = laws["robust"].delay.robustness()
         dm = rob.disk_margins()
         per, alls = rob.delay_margins()
@@ -387,11 +414,6 @@ class X15LateralDecoupling(Scenario):
         res.add("pitch_damper.K_q", k_q, unit="rad/(rad/s)",
                 description=f"elevator per pitch rate; short-period damping {z_open:.3f} -> "
                             f"{z_closed:.3f}")
-        g_rate = abs(laws["robust"].design.G[:, 1]).max() * AMPLITUDE / 0.05
-        res.add("beta_step.initial_surface_rate", math.degrees(g_rate), unit="deg/s",
-                description="surface rate a 1 deg beta step asks at once (G beta_cmd / tau); "
-                            "the rate limit is 40 deg/s")
-
         flights: dict[str, dict[str, Flight]] = {}
         for key, law in laws.items():
             radius = sampled_closed_loop_radius(plant, law.autopilot, exclude=["altitude"])
@@ -403,7 +425,8 @@ class X15LateralDecoupling(Scenario):
                 flights[key][ch] = f
                 res.flights[f"{key}/{ch}_step"] = f
                 if key == "robust" or ch == "beta":  # into the recording now, written while we fly on
-                    how = {"robust": "robust (actuators and delay)",
+                    how = {"robust": "robust (actuators, delay, integral action)",
+                           "delay": "delay model, Parashar's roots",
                            "augmented": "designed with actuators"}.get(key,
                                                                        "thesis design (no actuators)")
                     res.record_flight(f"{ch} step {AMPLITUDE / DEG:g} deg, {how}", f,
@@ -432,8 +455,10 @@ class X15LateralDecoupling(Scenario):
 
     # -- campaigns ----------------------------------------------------------------------
     def campaign_case(self, options: RunOptions | None = None, law_key: str = "robust") -> CampaignCase:
-        """The robust law (or ``law_key``: ``"augmented"``, today's; ``"thesis"``), designed on the
-        nominal model, and its 1 deg phi and beta steps (``CAMPAIGN_DURATION`` s each) with the
+        """The robust law (or ``law_key``: ``"delay"``, the delay model alone; ``"augmented"``,
+        today's; ``"thesis"``), designed on the nominal model, and its 1 deg phi and beta steps
+        (``CAMPAIGN_DURATION`` s each, measured against a flight with no command on the same
+        dispersed aircraft, the baseline leg ``no_command``) with the
         scenario's interaction and tracking limits; the tracking reference is the nominal linear
         prediction with the campaign's nominal computation delay (``CAMPAIGN_NOMINAL_DELAY_FRAMES``,
         the mean of the default file's: the sampled linear loop of
@@ -447,7 +472,10 @@ class X15LateralDecoupling(Scenario):
         dt = 1.0 / RATE_HZ
         lat = linearize(tp, states=LAT + ACT, axes="stability", inputs=["aileron", "rudder"],
                         outputs=list(CHANNELS)).sys
-        legs = []
+        # the same dispersed aircraft flown with no command first: every leg is measured against
+        # it (sensor biases and engagement offsets are 5 % of the 1 deg step; the law holds the
+        # biased measurement, not the trim)
+        legs = [CampaignLeg("no_command", {}, list(CHANNELS))]
         for ch in CHANNELS:
             cmd = {ch: Step(AMPLITUDE, T_STEP)}
             _, y = dd.sampled_step_response(lat, lateral_controller(law), dt, CAMPAIGN_DURATION, ch,
@@ -463,12 +491,13 @@ class X15LateralDecoupling(Scenario):
                    CampaignMetric("beta_step.tracking_rms", "%", 100 * TRACKING_LIMIT,
                                   description="RMS of beta minus the nominal linear prediction / step"),
                    CampaignMetric("completed", "", None, kind="true",
-                                  description="both flights flew their whole length")]
+                                  description="the three flights flew their whole length")]
         units = {m: ("rad/s" if m in ("p", "q", "r") else "rad") for m in law.autopilot.measurements}
         return CampaignCase(self.name, params, tp, law.autopilot, dt, CAMPAIGN_DURATION, legs, metrics,
                             campaign_metrics, dict(SIGNALS), HERE / DEFAULT_DISPERSIONS, units,
-                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s",
-                            requirements=list(REQUIREMENTS))
+                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s, "
+                            "against a flight with no command",
+                            requirements=list(REQUIREMENTS), baseline="no_command")
 
     def _planets(self, res: ScenarioResult, places, prog) -> None:
         """The flat Earth against the round and rotating Earth (an additive, reported section;
@@ -525,6 +554,9 @@ class X15LateralDecoupling(Scenario):
                         description=f"peak deflection from trim ({100 * u.travel_used:.3g} % of travel)")
             res.add(f"{pre}.time_saturated", sum(u.time_saturated_s for u in usage.values()),
                     unit="s", description="time any surface sat at a rate or position limit")
+            rate = max(float(np.max(np.abs(np.diff(f.response(f"act_{e}"))))) for e in ("aileron", "rudder"))
+            res.add(f"{pre}.peak_surface_rate", math.degrees(rate / (f.t[1] - f.t[0])), unit="deg/s",
+                    description="fastest aileron or rudder motion (the rate limit is 40 deg/s)")
             res.add(f"{pre}.peak_q", math.degrees(mt.peak_abs(f.t, f.response("q"))), unit="deg/s",
                     description="longitudinal axis: peak pitch rate")
         else:
@@ -534,7 +566,8 @@ class X15LateralDecoupling(Scenario):
 
     def _comparison(self, res: ScenarioResult, flights) -> None:
         rows = []
-        for key, lab in (("robust", "robust: actuators and delay"),
+        for key, lab in (("robust", "robust: delay model, integral action"),
+                         ("delay", "delay model, Parashar's roots"),
                          ("augmented", "designed with the actuators"),
                          ("thesis", "thesis's design, no actuators")):
             f_phi, f_beta = flights[key]["phi"], flights[key]["beta"]
@@ -597,7 +630,8 @@ class X15LateralDecoupling(Scenario):
 
     def _pngs(self, res, flights, directory) -> None:
         chans = [angle("phi", "φ"), angle("beta", "β")]
-        for key, title in (("robust", "X-15, the robust law: actuators and delay in the design"),
+        for key, title in (("robust", "X-15, the robust law: actuators, delay and integral action"),
+                           ("delay", "X-15, the delay-model law with Parashar's roots"),
                            ("augmented", "X-15, Gilbert's law designed with the actuators"),
                            ("thesis", "X-15, the thesis's law (no actuators) through the actuators")):
             cells = {}
