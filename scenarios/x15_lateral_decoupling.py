@@ -30,36 +30,42 @@ one thing of the linear prediction that breaks exact decoupling (the
 continuous closed loop is exactly diagonal), and it shows as the linear
 prediction's off-axis response.
 
-The law judged is the robust one (issue 19): the same method on that plant with,
-in front of each actuator, a first-order model of the loop delay
-(autopilots/delay_decoupling.py). A decoupling law cancels the rudder's and the
-sideslip's rolling moments with the aileron as they arise; a delay shifts that
-answer, and the law above (today's) loses about 1.9 % of interaction per frame
-of delay: 0.93 % with the hold's half frame alone, 2.85 % on the JSBSim plant,
-which applies the commands one frame late. The robust law models 1.5 frames
-(7.5 ms: the hold plus one frame, the JSBSim plant's and the campaign's mean
-computation delay) and runs the delay model itself (two controller states), so
-that on the model with that delay the decoupling is exact. Its extra roots
-come from a search over the extra roots and the modelled delay
-(tools/x15_robust_trade.py): phi -60 rad/s (a faster phi root shortens the phi
-channel's answer to a mistimed aileron and halves the interaction per frame of
-mismatch against -20), beta -5 as before, and -1/tau for the delay model in
-each channel. Flown: 0.95 % on flightsim's plant (half a frame, one frame less
-than modelled), 0.13 % on JSBSim's.
+The delay-model law (issue 19's first robust law): the same method on that plant with, in
+front of each actuator, a first-order model of the loop delay (autopilots/delay_decoupling.py).
+A decoupling law cancels the rudder's and the sideslip's rolling moments with the aileron as
+they arise; a delay shifts that answer, and the law above (today's) loses about 1.9 % of
+interaction per frame of delay: 0.93 % with the hold's half frame alone, 2.85 % on the JSBSim
+plant, which applies the commands one frame late. The delay-model law models 1.5 frames (7.5
+ms: the hold plus one frame, the JSBSim plant's and the campaign's mean computation delay) and
+runs the delay model itself, so that on the model with that delay the decoupling is exact; its
+extra roots (phi -60, beta -5, -1/tau) come from a search (tools/x15_robust_trade.py). It
+meets the campaign's limits with the computation delay alone, but not with the default
+dispersions: Parashar's 29 s phi root (-0.0346) holds the bank so softly that a 1 % error in a
+rolling-moment derivative (Cl_deltaR, Cl_deltaA, Cl_beta) rolls a held 1 deg sideslip far past
+the 0.02 deg limit.
 
-For comparison, today's law (actuators, no delay model) and the same method
-without the actuators (the thesis's design: Parashar's four roots on the
-four-state plant) fly through the same actuators: the cost of ignoring the
-delay, and of ignoring the actuators.
+The law judged is the robust one: the delay-model law plus integral action on phi and beta
+(:func:`flightsim.autopilots.delay_decoupling.design_integral`: Falb-Wolovich on the plant with
+actuators, delay model and the integrals of the outputs, so the nominal closed loop stays
+exactly diagonal and a constant moment error leaves no steady off-axis offset), with its own
+roots, not Parashar's: phi a triple root at -10 rad/s and beta a triple at -4 (with -60, -5 and
+-1/tau as before), fast enough that the rudder's rolling moment error during the sideslip step
+is answered within the limit; and in front of each channel a critically damped second-order
+command filter of 1 s, so that a 1 deg command asks for small roll and yaw accelerations (an
+error of the product of inertia Ixz or of a control derivative turns those into the other axis,
+and the surfaces stay far from the 40 deg/s rate limits). The trade against the thesis's,
+today's and the delay-model law is tools/x15_robust_trade.py.
 
-Campaign (``flightsim campaign x15-lateral-decoupling``): the robust law on the
-dispersed aircraft, with the requirements of ``REQUIREMENTS``. With the computation
-delay alone it meets them; with the default dispersions no law of this form can:
-the 29 s phi root (Parashar's -0.0346) holds the bank angle so softly that a
-rolling-moment error of 1 % (Cl_deltaR, Cl_deltaA, Cl_beta) rolls a steady 1 deg
-sideslip by several degrees (limit 0.02 deg), and the 0.05 deg sensor biases
-and engagement offsets are 5 % of the 1 deg step on metrics that measure the
-perturbation from trim (issue 19 note).
+For comparison, the delay-model law, today's law (actuators, no delay model) and the same
+method without the actuators (the thesis's design: Parashar's four roots on the four-state
+plant) fly through the same actuators: the cost of ignoring the delay, and of ignoring the
+actuators.
+
+Campaign (``flightsim campaign x15-lateral-decoupling``): the robust law on the dispersed
+aircraft, with the requirements of ``REQUIREMENTS``. Each sample flies a flight with no command
+first, and every step is measured against it (``CampaignCase.baseline``): the 0.05 deg sensor
+biases and engagement offsets are 5 % of the 1 deg step, and the law holds the biased
+measurement, not the trim.
 
 The thesis, like the default run, flies on a flat Earth. ``--planet round|wgs84
 [--latitude-deg --longitude-deg --heading-deg]`` flies the same condition on that planet
@@ -325,7 +331,8 @@ class X15LateralDecoupling(Scenario):
 
     name = "x15-lateral-decoupling"
     flies_on_planets = True
-    title = ("X-15 lateral decoupling: Gilbert's law, designed with the actuators and the loop delay, "
+    title = ("X-15 lateral decoupling: Gilbert's law, designed with the actuators, the loop delay and "
+             "integral action, "
              "on the nonlinear X-15")
     aircraft = ("X-15 (aircraft/x15.toml) at Parashar's Table 4.1 condition: 6,000 ft/s, "
                 "qbar 200 psf, alpha 20 deg, level at 123,248 ft; aileron and rudder actuators "
@@ -333,19 +340,20 @@ class X15LateralDecoupling(Scenario):
     verifies = (
         "That a decoupling law designed on the linear model decouples the nonlinear aircraft.\n"
         "Gilbert/Falb-Wolovich state feedback, designed on the exact stability-axis linearization "
-        "(beta, phi, p, r) augmented with the aileron and rudder actuator states and a first-order "
-        "model of the 7.5 ms loop delay (hold + one frame) in front of each, with Parashar's "
-        "closed-loop roots (phi -0.0346, -0.693; beta -0.346 +- 3.14j) plus the root each channel "
-        "gains from its actuators (phi -60, beta -5 rad/s) and from the delay model (-1/7.5 ms), "
-        "unit steady-state gains; flown at 200 Hz on the nonlinear X-15 with rate- and "
+        "(beta, phi, p, r) augmented with the aileron and rudder actuator states, a first-order "
+        "model of the 7.5 ms loop delay (hold + one frame) in front of each and the integrals of "
+        "phi and beta (integral action), with its own roots (phi triple -10 and -60, beta triple -4 "
+        "and -5 rad/s, and -1/7.5 ms each for the delay model) and 1 s critically damped command "
+        "filters, unit steady-state gains; flown at 200 Hz on the nonlinear X-15 with rate- and "
         "position-limited actuators. The longitudinal "
         "axis is held by a pitch-rate damper on the elevator (short-period damping 0.5; alone "
         "0.01), the throttle at trim.\n"
         "Pass, for 1 deg phi and beta steps flown 200 s: each flight stable (completed, sampled "
         "closed loop inside the unit circle), peak off-axis response <= 2 % of the step, commanded "
         "channel within 2 % RMS (of the step) of the linear prediction, and settled within 2 % of "
-        "the command. Reported beside: today's law (no delay model, phi root -20) and the thesis's "
-        "design (no actuators) flown through the same actuators, the robust law's disk and delay "
+        "the command. Reported beside: the delay-model law with Parashar's roots, today's law (no "
+        "delay model, phi root -20) and the thesis's design (no actuators) flown through the same "
+        "actuators, the robust law's disk and delay "
         "margins, and a 1-10 deg sweep of the step.")
 
     def add_arguments(self, parser) -> None:

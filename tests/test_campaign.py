@@ -52,20 +52,26 @@ def test_clopper_pearson_is_scipys_exact_interval(k, n):
 
 
 def test_an_undispersed_sample_flies_as_the_closed_loop_runner(tmp_path, case, prep):
-    """No dispersion: the campaign kernel's metrics are the runner's (flight.fly) to the bit."""
+    """No dispersion: the campaign kernel's metrics are the runner's (flight.fly, measured against
+    the no-command flight as the case's baseline leg says) to round-off."""
     row, _ = sp.fly_sample(prep, _disp(tmp_path, case), 0, 0)
-    for leg in case.legs:
+    assert case.baseline == "no_command"
+    base = fly(case.params, case.trim, case.autopilot, {}, case.duration, case.dt,
+               signals=case.signals, sensor_errors=False)
+    for leg in case.legs[1:]:
         f = fly(case.params, case.trim, case.autopilot, leg.commands, case.duration, case.dt,
                 signals=case.signals, sensor_errors=False)
         ch = leg.name.split("_")[0]
         off = "beta" if ch == "phi" else "phi"
-        assert row[f"{leg.name}.interaction"] == 100 / DEG * mt.peak_abs(f.t, f.response(off), 1.0)
-    assert row["passed"]  # the nominal design passes its own limits (0.93 % on the beta step)
+        want = 100 / DEG * mt.peak_abs(f.t[:-1], (mt.response(f, off, base))[:-1], 1.0)
+        assert row[f"{leg.name}.interaction"] == pytest.approx(want, rel=1e-9, abs=1e-12)
+    assert row["passed"]  # the nominal design passes its own limits
 
 
 def test_one_frame_of_delay_gives_the_measured_interaction(tmp_path, case, prep):
     """issue 18: flightsim with today's law (no delay model) and its output held 5 ms (one frame)
-    gave 2.83 % (JSBSim 2.85 %); the robust law, designed for that frame, 0.15 % (issue 19)."""
+    gave 2.83 % (JSBSim 2.85 %); the robust law, designed for 1.5 frames, 0.0017 % (issue 19;
+    regression value of our own model: the sampled linear loop gives 0.0018 % at 0 to 2 frames)."""
     from flightsim.scenario.discovery import get
 
     today = get("x15-lateral-decoupling").campaign_case(law_key="augmented")
@@ -73,7 +79,7 @@ def test_one_frame_of_delay_gives_the_measured_interaction(tmp_path, case, prep)
     assert row["beta_step.interaction"] == pytest.approx(2.83, abs=0.03)
     assert not row["passed"]
     row, _ = sp.fly_sample(prep, _disp(tmp_path, case, _delay(1.0)), 0, 0)
-    assert row["beta_step.interaction"] == pytest.approx(0.15, abs=0.03)
+    assert row["beta_step.interaction"] < 0.01
     assert row["passed"]
 
 
@@ -265,7 +271,7 @@ def test_a_worst_flight_recording_replays_bit_for_bit(tmp_path, case, prep):
 
     d = _disp(tmp_path, case, _delay(1.5))
     files = write_flights(prep, d, 3, [1], tmp_path)
-    assert [f.split("/")[-1] for f in files] == ["sample-1-phi_step.rrd", "sample-1-beta_step.rrd"]
+    assert [f.split("/")[-1] for f in files][-2:] == ["sample-1-phi_step.rrd", "sample-1-beta_step.rrd"]
     r = _cli("replay", files[1])
     assert r.returncode == 0, r.stdout + r.stderr
     assert "bit-for-bit" in r.stdout

@@ -56,29 +56,37 @@ def test_x15_quick_passes_with_its_claimed_numbers(x15_quick):
     # law's delay model adds one more per channel
     assert r.data["designs"]["augmented"]["d"] == [2, 2]
     assert r.data["designs"]["thesis"]["d"] == [1, 1]
-    assert r.data["designs"]["robust"]["d"] == [3, 3]
+    assert r.data["designs"]["delay"]["d"] == [3, 3]
+    assert r.data["designs"]["robust"]["d"] == [4, 4]  # and the output integrals
     poles = np.array([complex(*z) for z in r.data["designs"]["augmented"]["closed_loop_poles"]])
     want = [*x15.PHI_ROOTS, x15.PHI_ACTUATOR_ROOT, *x15.BETA_ROOTS, x15.BETA_ACTUATOR_ROOT]
     for w in want:
         assert np.min(np.abs(poles - w)) < 1e-9 * max(1.0, abs(w))
-    poles = np.array([complex(*z) for z in r.data["designs"]["robust"]["closed_loop_poles"]])
-    want = [*x15.PHI_ROOTS, x15.ROBUST_PHI_ROOT, *x15.BETA_ROOTS, x15.ROBUST_BETA_ROOT,
+    poles = np.array([complex(*z) for z in r.data["designs"]["delay"]["closed_loop_poles"]])
+    want = [*x15.PHI_ROOTS, x15.DELAY_PHI_ROOT, *x15.BETA_ROOTS, x15.DELAY_BETA_ROOT,
             -1 / x15.DESIGN_DELAY_S, -1 / x15.DESIGN_DELAY_S]
     for w in want:
         assert np.min(np.abs(poles - w)) < 1e-9 * max(1.0, abs(w))
-    # pass criteria at 1 deg, with margin
-    assert value(r, "phi_step.interaction") < 1e-3  # percent
-    # percent: designed for 1.5 frames (hold + one frame), flown with the hold's half frame alone
-    assert 0.5 < value(r, "beta_step.interaction") < 1.5
+    poles = np.array([complex(*z) for z in r.data["designs"]["robust"]["closed_loop_poles"]])
+    for w in [v for roots in x15.robust_roots().values() for v in roots]:
+        assert np.min(np.abs(poles - w)) < 1e-6 * max(1.0, abs(w))  # triple roots: 1e-6
+    # pass criteria at 1 deg, with margin (percent): the robust law is designed for 1.5 frames
+    # (hold + one frame) and flown with the hold's half frame alone; its fast triple roots leave
+    # the sampled loop's mismatch at ~0.002 % (sampled linear loop, delay_decoupling)
+    assert value(r, "phi_step.interaction") < 0.02
+    assert value(r, "beta_step.interaction") < 0.05
+    # the delay-model law with Parashar's roots: about 1 %
+    assert 0.5 < value(r, "delay.beta_step.interaction") < 1.5
     assert 0.5 < value(r, "augmented.beta_step.interaction") < 1.5  # the 200 Hz hold's share
     # the nonlinear flight matches its linear prediction (sample-and-hold included) closely
     assert abs(value(r, "beta_step.interaction") - value(r, "beta_step.interaction_linear")) < 0.05
-    assert value(r, "beta_step.tracking_rms") < 0.01 and value(r, "phi_step.tracking_rms") < 0.01
-    # the -5 rad/s beta root keeps a 1 deg step off the 40 deg/s rate limit: G * 1 deg / 0.05 s
-    assert value(r, "beta_step.initial_surface_rate") == pytest.approx(27.98, abs=0.01)
+    assert value(r, "beta_step.tracking_rms") < 0.05 and value(r, "phi_step.tracking_rms") < 0.05
+    # the command filters keep a 1 deg step well inside the 40 deg/s rate limit (30 dispersed)
+    assert value(r, "beta_step.peak_surface_rate") < 20.0
+    assert value(r, "phi_step.peak_surface_rate") < 20.0
     assert value(r, "beta_step.time_saturated") == 0.0
-    # beta channel: Parashar's -0.346 +- 3.14j is lightly damped (zeta 0.11)
-    assert 55.0 < value(r, "beta_step.overshoot") < 65.0
+    # critically damped command filter before real triple roots: no overshoot to speak of
+    assert value(r, "beta_step.overshoot") < 1.0
     # pitch-rate damper tuned for zeta 0.5 of a short period that has 0.01 alone
     pd = r.data["pitch_damper"]
     assert pd["short_period_damping_closed"] == pytest.approx(0.5, abs=1e-8)

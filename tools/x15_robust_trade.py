@@ -1,12 +1,15 @@
 """The X-15 lateral law's robustness trade: the thesis's design, today's and the robust one.
 
 For each design of ``scenarios/x15_lateral_decoupling.py`` (the thesis's, without actuators;
-today's, with the actuators; the robust one, with actuators and a delay model): the off-axis
+today's, with the actuators; the delay-model one, with actuators and a delay model; the robust
+one, judged, with the delay model, integral action and its own roots): the off-axis
 peak of the sampled linear loop at 0, 1 and 2 frames of computation delay (0: flightsim's
 plant, 1: JSBSim's), the disk margins and delay margins at the plant input (the plant with its
 actuators; autopilots/margins.py), and the campaign pass probability with its 95 %
 Clopper-Pearson interval, with the default dispersions and with the computation delay alone.
-Then the search over the robust law's extra roots and modelled delay that chose it.
+Then the search over the delay-model law's extra roots and modelled delay that chose it, and
+the search over the robust law's triple roots (nominal interaction, margins, and the off-axis
+peak with a rolling-moment derivative off by two sigma of the default dispersions).
 
     python tools/x15_robust_trade.py [-n 200] [--seed 0] [--workers 2] [--out runs/x15-robust-trade]
                                      [--no-campaign] [--json]
@@ -41,9 +44,14 @@ from flightsim.core.model import load_aircraft  # noqa: E402
 from flightsim.core.params import build  # noqa: E402
 from flightsim.scenarios import x15_lateral_decoupling as x15  # noqa: E402
 
-KEYS = ("thesis", "augmented", "robust")
+KEYS = ("thesis", "augmented", "delay", "robust")
 LABELS = {"thesis": "thesis (no actuators)", "augmented": "today (actuators)",
-          "robust": "robust (actuators + delay)"}
+          "delay": "delay model (actuators + delay)",
+          "robust": "robust (delay + integral, own roots)"}
+#: two sigma of the default file's rolling-moment derivative errors, as factors on the linear
+#: plant's p-row entries (stability axes: act_rudder, act_aileron, beta), for the integral search
+MOMENT_ERRORS = {"Cl_rudder -40 %": ("act_rudder", 0.6), "Cl_rudder +40 %": ("act_rudder", 1.4),
+                 "Cl_aileron +20 %": ("act_aileron", 1.2), "Cl_beta +30 %": ("beta", 1.3)}
 FILES = {"default": x15.DEFAULT_DISPERSIONS, "delay": "x15_lateral_decoupling.delay.dispersions.toml"}
 DELAYS = (0.0, 1.0, 2.0)
 
@@ -104,12 +112,32 @@ def trade(args) -> dict:
                "tau_ms": 1e3 * c.tau_s, "interaction_pct": {q: 100 * v for q, v in c.interaction.items()},
                "worst_pct": 100 * c.worst, "disk_alpha": c.disk_alpha,
                "delay_margin_ms": 1e3 * c.delay_margin_s} for c in cands]
+    integral = []
+    for pr in x15.INTEGRAL_SEARCH["phi"]:
+        for br in x15.INTEGRAL_SEARCH["beta"]:
+            law = dd.design_integral(plant, x15.robust_roots(pr, br), x15.DESIGN_DELAY_S,
+                                     x15.ROBUST_COMMAND_FILTER_S)
+            ctrl = law.controller()
+            inter = {q: 100 * max(v for c, row in dd.sampled_step_peaks(plant, ctrl, dt, 20.0, q,
+                                                                         substeps=1).items()
+                                  for o, v in row.items() if o != c) for q in DELAYS}
+            pert = {}
+            for name, (state, factor) in MOMENT_ERRORS.items():
+                A = np.array(plant.A, float)
+                A[list(plant.state_labels).index("p"), list(plant.state_labels).index(state)] *= factor
+                P = ct.ss(A, plant.B, plant.C, plant.D, states=plant.state_labels,
+                          inputs=plant.input_labels, outputs=plant.output_labels)
+                pk = dd.sampled_step_peaks(P, ctrl, dt, 20.0, 1.0, substeps=1)
+                pert[name] = 100 * max(v for c, row in pk.items() for o, v in row.items() if o != c)
+            integral.append({"phi_root": pr, "beta_root": br, "interaction_pct": inter,
+                             "moment_error_pct": pert, **margins(plant, ctrl)})
     pick = dd.choose(cands, x15.SEARCH_TOLERANCE)
     chosen = {"phi_root": pick.extra_roots["phi"], "beta_root": pick.extra_roots["beta"],
               "tau_ms": 1e3 * pick.tau_s}
-    scenario = {"phi_root": x15.ROBUST_PHI_ROOT, "beta_root": x15.ROBUST_BETA_ROOT,
+    scenario = {"phi_root": x15.DELAY_PHI_ROOT, "beta_root": x15.DELAY_BETA_ROOT,
                 "tau_ms": 1e3 * x15.DESIGN_DELAY_S}
     return {"designs": rows, "search": search, "chosen": chosen, "scenario": scenario,
+            "integral_search": integral,
             "scenario_is_chosen": all(abs(chosen[k] - scenario[k]) < 1e-9 for k in chosen)}
 
 
@@ -147,6 +175,17 @@ def text(res: dict) -> str:
                f"disk margin, then delay margin, then slowest roots): phi {c['phi_root']:g}, beta "
                f"{c['beta_root']:g}, tau {c['tau_ms']:g} ms; the scenario's law "
                f"{'is' if res['scenario_is_chosen'] else 'is NOT'} this one")
+    out.append("search (robust law: phi and beta triple roots, 1 s command filters): nominal "
+               "interaction 0/1/2 fr, worst with a rolling-moment derivative 2 sigma off (1 fr), margins")
+    for s in res.get("integral_search", []):
+        i = s["interaction_pct"]
+        out.append(f"  phi {s['phi_root']:g}, beta {s['beta_root']:g}: {i[0.0]:.2g} / {i[1.0]:.2g} / "
+                   f"{i[2.0]:.2g} %, moment error {max(s['moment_error_pct'].values()):.3g} %, disk "
+                   f"alpha {s['disk_alpha']:.3g}, delay margin {s['delay_margin_ms']:.3g} ms")
+    out.append(f"the scenario's robust law: phi {x15.ROBUST_PHI_ROOT:g}, beta {x15.ROBUST_BETA_ROOT:g} "
+               "(the campaign picks among the candidates the linear search leaves: faster phi roots "
+               "answer the moment errors, slower beta roots and the command filters keep the "
+               "Ixz and control-derivative errors small)")
     return "\n".join(out)
 
 
