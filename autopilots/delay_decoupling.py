@@ -40,6 +40,7 @@ Nothing here imports the simulator.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -316,10 +317,16 @@ class IntegralDecoupling:
         P = augment_with_delay(self.plant, self.tau_s) if delay else self.plant
         return _close(P, self.controller(), self.m, self.outputs)
 
+    def feedback_controller(self) -> ct.StateSpace:
+        """:meth:`controller` without the command filters (they are outside every feedback loop:
+        the loop at the plant input is the same; its minimal form has no filter states)."""
+        return dataclasses.replace(self, command_filter_s=()).controller()
+
     def robustness(self, sigma: float = 0.0) -> mg.Robustness:
-        """Disk and delay margins at the plant input (the bare plant), :func:`loop_at_plant_input`."""
+        """Disk and delay margins at the plant input (the bare plant), :func:`loop_at_plant_input`
+        of :meth:`feedback_controller`."""
         return mg.robustness([mg.LoopBreak("plant input", loop_at_plant_input(self.plant,
-                                                                              self.controller()),
+                                                                              self.feedback_controller()),
                                            list(self.plant.input_labels))], sigma)
 
     def to_dict(self) -> dict:

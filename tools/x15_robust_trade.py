@@ -98,7 +98,9 @@ def trade(args) -> dict:
         for q in DELAYS:
             pk = dd.sampled_step_peaks(plant, ctrl, dt, x15.CAMPAIGN_DURATION, q, substeps=1)
             inter[q] = 100 * pk["beta"]["phi"]
-        rows[key] = {"label": LABELS[key], "interaction_pct": inter, **margins(plant, ctrl),
+        fb = getattr(laws[key].delay, "feedback_controller", None)  # the loop without the filters
+        rows[key] = {"label": LABELS[key], "interaction_pct": inter,
+                     **margins(plant, fb() if fb else ctrl),
                      "campaign": {}}
         if not args.no_campaign:
             for which in FILES:
@@ -130,7 +132,7 @@ def trade(args) -> dict:
                 pk = dd.sampled_step_peaks(P, ctrl, dt, 20.0, 1.0, substeps=1)
                 pert[name] = 100 * max(v for c, row in pk.items() for o, v in row.items() if o != c)
             integral.append({"phi_root": pr, "beta_root": br, "interaction_pct": inter,
-                             "moment_error_pct": pert, **margins(plant, ctrl)})
+                             "moment_error_pct": pert, **margins(plant, law.feedback_controller())})
     pick = dd.choose(cands, x15.SEARCH_TOLERANCE)
     chosen = {"phi_root": pick.extra_roots["phi"], "beta_root": pick.extra_roots["beta"],
               "tau_ms": 1e3 * pick.tau_s}
