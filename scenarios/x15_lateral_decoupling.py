@@ -177,7 +177,8 @@ CAMPAIGN_DURATION = 30.0
 #: the campaign's nominal computation delay, frames: the mean of its dispersion (one frame, as
 #: JSBSim applies the commands); the tracking reference is the linear prediction with it
 CAMPAIGN_NOMINAL_DELAY_FRAMES = 1.0
-#: steady-state error limit (full length only: the phi channel needs ~150 s to settle)
+#: steady-state error limit (full length only; the robust law settles in ~7 s, the laws with
+#: Parashar's 29 s phi root need ~150 s)
 SSE_LIMIT = 0.02
 
 HERE = Path(__file__).parent
@@ -457,8 +458,8 @@ class X15LateralDecoupling(Scenario):
         if options.png_dir is not None:
             self._pngs(res, flights, options.png_dir)
         if options.quick:
-            res.notes.append(f"quick form: {duration:g} s flights (the phi channel's 29 s time "
-                             "constant has not settled: no steady-state limit), no sweep")
+            res.notes.append(f"quick form: {duration:g} s flights (no steady-state limit: the "
+                             "comparison laws' 29 s phi root has not settled), no sweep")
         return res
 
     # -- campaigns ----------------------------------------------------------------------
@@ -632,7 +633,7 @@ class X15LateralDecoupling(Scenario):
                      if v <= INTERACTION_LIMIT and aug["status"][k] == "ok"), default=None)
         res.add("sweep.largest_decoupled_step", sweep[k_max] if k_max is not None else 0.0,
                 unit="deg", description="largest swept beta step whose phi interaction stays <= 2 % "
-                                        "(designed with the actuators)")
+                                        "(the robust law)")
         res.add("sweep.beta_step_interaction_at_max", 100 * aug["beta_step.phi_over_beta"][-1],
                 unit="%", description=f"at {sweep[-1]:g} deg ({aug['status'][-1].split(':')[0]})")
 

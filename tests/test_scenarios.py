@@ -117,16 +117,20 @@ def test_x15_interaction_matrix_agrees_with_the_metrics(x15_quick):
 def test_x15_full_flight_settles_and_the_sweep_shows_interaction_growing(tmp_path):
     r = x15.SCENARIO.execute(sc.RunOptions(png_dir=tmp_path))
     assert r.passed, r.table()
-    # 200 s: the 29 s phi root has settled within 0.2 %
-    assert value(r, "phi_step.steady_state_error") < 0.2
+    # 200 s: the robust law's integrators and fast roots have settled
+    assert value(r, "phi_step.steady_state_error") < 0.01
     sw = r.data["sweep"]["robust"]
     inter = sw["beta_step.phi_over_beta"]
-    # decoupled at 1 deg; the rate limit bites from about 1.4 deg (28 deg/s per deg)
-    assert inter[0] < 0.02 and inter[1] > 0.05 and inter[2] > inter[1]
-    assert value(r, "sweep.largest_decoupled_step") == 1.0
-    # the 60 % overshoot of Parashar's beta roots takes a 7 deg step past the 10 deg envelope
-    assert sw["status"][:4] == ["ok"] * 4 and "envelope" in sw["status"][4]
-    assert len(r.pngs) == 4 and all(Path(p).stat().st_size > 10_000 for p in r.pngs)
+    # the command filters keep the surfaces off their rate limits: decoupled (linear, ~3e-6 of
+    # the step) up to 7 deg; at 10 deg the surfaces reach a limit and the interaction grows
+    assert max(inter[:5]) < 1e-4 and inter[5] > 10 * max(inter[:5])
+    assert value(r, "sweep.largest_decoupled_step") == 10.0
+    assert sw["status"] == ["ok"] * 6
+    # the thesis's law: the 60 % overshoot of Parashar's beta roots takes a 7 deg step past the
+    # 10 deg envelope
+    th = r.data["sweep"]["thesis"]["status"]
+    assert th[:4] == ["ok"] * 4 and "envelope" in th[4]
+    assert len(r.pngs) == 5 and all(Path(p).stat().st_size > 10_000 for p in r.pngs)
 
 
 # ------------------------------------------------------------------------------ F-86
