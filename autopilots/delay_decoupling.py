@@ -51,7 +51,8 @@ import scipy.linalg
 from flightsim.autopilots import falb_wolovich as fw
 from flightsim.autopilots import margins as mg
 
-__all__ = ["Candidate", "DelayDecoupling", "IntegralDecoupling", "augment_with_delay",
+__all__ = ["Candidate", "DelayDecoupling", "INTEGRAL_GRID", "IntegralDecoupling", "LoopMargins",
+           "augment_with_delay",
            "augment_with_integrators", "design", "design_integral", "loop_at_plant_input",
            "choose", "sampled_step_peaks", "sampled_step_response", "search"]
 
@@ -219,6 +220,29 @@ def augment_with_integrators(plant: ct.StateSpace) -> ct.StateSpace:
                  inputs=list(plant.input_labels), outputs=outs)
 
 
+#: frequencies (rad/s) of the margins of a loop with integrators: two decades below the X-15's
+#: slowest lateral mode (spiral, 0.0035 1/s) to far above the delay model's root
+INTEGRAL_GRID = np.logspace(-4, 5, 2 * mg.N_GRID)
+
+
+@dataclass
+class LoopMargins:
+    """Disk and delay margins at one loop break (the part of
+    :class:`flightsim.autopilots.margins.Robustness` the designs here report)."""
+
+    disk: mg.DiskMargins
+    per_loop_delay: list
+    delay: mg.DelayMargin
+
+    def disk_margins(self) -> mg.DiskMargins:
+        """Disk margins, loop at a time and all loops at once."""
+        return self.disk
+
+    def delay_margins(self) -> tuple[list, mg.DelayMargin]:
+        """Delay margins per loop, and of one common delay in all loops."""
+        return self.per_loop_delay, self.delay
+
+
 @dataclass
 class IntegralDecoupling:
     """A decoupling law with a delay model and integral action (:func:`design_integral`).
@@ -322,12 +346,15 @@ class IntegralDecoupling:
         the loop at the plant input is the same; its minimal form has no filter states)."""
         return dataclasses.replace(self, command_filter_s=()).controller()
 
-    def robustness(self, sigma: float = 0.0) -> mg.Robustness:
+    def robustness(self, sigma: float = 0.0) -> LoopMargins:
         """Disk and delay margins at the plant input (the bare plant), :func:`loop_at_plant_input`
-        of :meth:`feedback_controller`."""
-        return mg.robustness([mg.LoopBreak("plant input", loop_at_plant_input(self.plant,
-                                                                              self.feedback_controller()),
-                                           list(self.plant.input_labels))], sigma)
+        of :meth:`feedback_controller`, on :data:`INTEGRAL_GRID` (the loop's poles at the origin
+        would otherwise take the default grid decades below any dynamics, where ``I + L`` is
+        numerically singular)."""
+        L = loop_at_plant_input(self.plant, self.feedback_controller())
+        ch = list(self.plant.input_labels)
+        per, alls = mg.delay_margins(L, ch, omega=INTEGRAL_GRID)
+        return LoopMargins(mg.disk_margins(L, sigma, ch, omega=INTEGRAL_GRID), per, alls)
 
     def to_dict(self) -> dict:
         """Plain data: the modelled delay, gains and the design's poles."""

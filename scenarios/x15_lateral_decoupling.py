@@ -141,16 +141,20 @@ SEARCH_TOLERANCE = 0.002
 #: indices 4 + 4 on the plant with actuators, delay model and output integrals). Its own roots,
 #: not Parashar's (see the module docstring): phi a triple root at ROBUST_PHI_ROOT (rad/s), beta
 #: a triple at ROBUST_BETA_ROOT; each channel keeps the actuator root of the delay-model law
-#: (phi -60, beta -5) and the delay model's -1/tau. Picked by the search of
-#: tools/x15_robust_trade.py over INTEGRAL_SEARCH (the linear loop with the rolling- and
-#: yawing-moment derivatives off by two sigma of the default dispersions, then the campaign)
+#: (phi -60, beta -5) and the delay model's -1/tau. The linear search of
+#: tools/x15_robust_trade.py over INTEGRAL_SEARCH (the loop with a rolling-moment derivative two
+#: sigma off) wants phi fast: -10 holds the worst such error to 0.8 % (-4: 9 %), its delay
+#: margin 29 ms. Then 60-sample campaigns (seed 0, default file) picked the rest: without command
+#: filters phi -8/beta -2 passed 40/60, -10/-3 50/60, -10/-4 35/60 (the fast roots' roll and yaw
+#: accelerations meet the Ixz error); with the filters -10/-3 (0.5 s) and -10/-4 (1 s) 60/60,
+#: the latter with the larger margin (worst interaction 1.1 % against 1.2 %)
 ROBUST_PHI_ROOT = -10.0
 ROBUST_BETA_ROOT = -4.0
 #: the robust law's command filters, s (critically damped second order, per channel): they set
 #: how fast a command is followed, so the fast feedback roots above do not ask for large roll and
 #: yaw accelerations (an error in Ixz or a control derivative turns those into the other axis)
 ROBUST_COMMAND_FILTER_S = {"phi": 1.0, "beta": 1.0}
-INTEGRAL_SEARCH = {"phi": [-4.0, -6.0, -8.0, -10.0], "beta": [-1.0, -1.5, -2.0, -3.0]}
+INTEGRAL_SEARCH = {"phi": [-4.0, -6.0, -8.0, -10.0], "beta": [-2.0, -3.0, -4.0]}
 
 
 def robust_roots(phi_root: float = ROBUST_PHI_ROOT, beta_root: float = ROBUST_BETA_ROOT,

@@ -56,10 +56,11 @@ FILES = {"default": x15.DEFAULT_DISPERSIONS, "delay": "x15_lateral_decoupling.de
 DELAYS = (0.0, 1.0, 2.0)
 
 
-def margins(plant: ct.StateSpace, ctrl: ct.StateSpace) -> dict:
-    """Disk and delay margins at the plant input."""
-    rb = mg.robustness([mg.LoopBreak("plant input", dd.loop_at_plant_input(plant, ctrl),
-                                     list(plant.input_labels))])
+def margins(plant: ct.StateSpace, ctrl: ct.StateSpace, integral=None) -> dict:
+    """Disk and delay margins at the plant input (of ``integral``, an IntegralDecoupling, on its
+    own grid)."""
+    rb = integral.robustness() if integral is not None else mg.robustness(
+        [mg.LoopBreak("plant input", dd.loop_at_plant_input(plant, ctrl), list(plant.input_labels))])
     dm = rb.disk_margins()
     per, alls = rb.delay_margins()
     a = dm.all_loops
@@ -98,9 +99,8 @@ def trade(args) -> dict:
         for q in DELAYS:
             pk = dd.sampled_step_peaks(plant, ctrl, dt, x15.CAMPAIGN_DURATION, q, substeps=1)
             inter[q] = 100 * pk["beta"]["phi"]
-        fb = getattr(laws[key].delay, "feedback_controller", None)  # the loop without the filters
-        rows[key] = {"label": LABELS[key], "interaction_pct": inter,
-                     **margins(plant, fb() if fb else ctrl),
+        il = laws[key].delay if isinstance(laws[key].delay, dd.IntegralDecoupling) else None
+        rows[key] = {"label": LABELS[key], "interaction_pct": inter, **margins(plant, ctrl, il),
                      "campaign": {}}
         if not args.no_campaign:
             for which in FILES:
@@ -132,7 +132,7 @@ def trade(args) -> dict:
                 pk = dd.sampled_step_peaks(P, ctrl, dt, 20.0, 1.0, substeps=1)
                 pert[name] = 100 * max(v for c, row in pk.items() for o, v in row.items() if o != c)
             integral.append({"phi_root": pr, "beta_root": br, "interaction_pct": inter,
-                             "moment_error_pct": pert, **margins(plant, law.feedback_controller())})
+                             "moment_error_pct": pert, **margins(plant, None, law)})
     pick = dd.choose(cands, x15.SEARCH_TOLERANCE)
     chosen = {"phi_root": pick.extra_roots["phi"], "beta_root": pick.extra_roots["beta"],
               "tau_ms": 1e3 * pick.tau_s}
@@ -166,7 +166,7 @@ def text(res: dict) -> str:
     out.append("interaction: peak |phi| over a 1 deg beta step / step, sampled linear loop, 30 s, "
                "0/1/2 frames of computation delay (flightsim's plant has 0, JSBSim's 1); margins "
                "at the plant input, all loops at once; P pass: passes/n [95 % Clopper-Pearson]")
-    out.append("search (robust law: extra roots and modelled delay), best first:")
+    out.append("search (delay-model law: extra roots and modelled delay), best first:")
     for s in res["search"][:8]:
         i = s["interaction_pct"]
         out.append(f"  phi {s['phi_root']:g}, beta {s['beta_root']:g}, tau {s['tau_ms']:g} ms: "
@@ -185,9 +185,8 @@ def text(res: dict) -> str:
                    f"{i[2.0]:.2g} %, moment error {max(s['moment_error_pct'].values()):.3g} %, disk "
                    f"alpha {s['disk_alpha']:.3g}, delay margin {s['delay_margin_ms']:.3g} ms")
     out.append(f"the scenario's robust law: phi {x15.ROBUST_PHI_ROOT:g}, beta {x15.ROBUST_BETA_ROOT:g} "
-               "(the campaign picks among the candidates the linear search leaves: faster phi roots "
-               "answer the moment errors, slower beta roots and the command filters keep the "
-               "Ixz and control-derivative errors small)")
+               "(faster phi roots answer the moment errors, at the cost of delay margin; the pick "
+               "among the fast candidates is the campaign's, scenarios/x15_lateral_decoupling.py)")
     return "\n".join(out)
 
 
