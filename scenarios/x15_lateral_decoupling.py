@@ -143,7 +143,7 @@ SEARCH_TOLERANCE = 0.002
 #: a triple at ROBUST_BETA_ROOT; each channel keeps the actuator root of the delay-model law
 #: (phi -60, beta -5) and the delay model's -1/tau. The linear search of
 #: tools/x15_robust_trade.py over INTEGRAL_SEARCH (the loop with a rolling-moment derivative two
-#: sigma off) wants phi fast: -10 holds the worst such error to 0.8 % (-4: 9 %), its delay
+#: sigma off) wants phi fast: -10 holds the worst such error to 0.9 % (-4: 9-10 %), its delay
 #: margin 29 ms. Then 60-sample campaigns (seed 0, default file) picked the rest: without command
 #: filters phi -8/beta -2 passed 40/60, -10/-3 50/60, -10/-4 35/60 (the fast roots' roll and yaw
 #: accelerations meet the Ixz error); with the filters -10/-3 (0.5 s) and -10/-4 (1 s) 60/60,

@@ -46,8 +46,7 @@ from flightsim.scenarios import x15_lateral_decoupling as x15  # noqa: E402
 
 KEYS = ("thesis", "augmented", "delay", "robust")
 LABELS = {"thesis": "thesis (no actuators)", "augmented": "today (actuators)",
-          "delay": "delay model (actuators + delay)",
-          "robust": "robust (delay + integral, own roots)"}
+          "delay": "delay model (+ loop delay)", "robust": "robust (+ integral action)"}
 #: two sigma of the default file's rolling-moment derivative errors, as factors on the linear
 #: plant's p-row entries (stability axes: act_rudder, act_aileron, beta), for the integral search
 MOMENT_ERRORS = {"Cl_rudder -40 %": ("act_rudder", 0.6), "Cl_rudder +40 %": ("act_rudder", 1.4),
@@ -197,7 +196,7 @@ def png(res: dict, path: Path) -> Path:
     fig, ax = plt.subplots(2, 2, figsize=(12, 8))
     a = ax[0, 0]
     for k, q in enumerate(DELAYS):
-        a.bar(x + (k - 1) * 0.25, [max(r["interaction_pct"][q], 1e-3) for r in rows], 0.25,
+        a.bar(x + (k - 1) * 0.25, [max(r["interaction_pct"][q], 1e-6) for r in rows], 0.25,
               label=f"{q:g} frame{'s' if q != 1 else ''} of delay")
     a.axhline(100 * x15.INTERACTION_LIMIT, color="k", ls="--", lw=1, label="limit 2 %")
     a.set_yscale("log")
@@ -242,7 +241,8 @@ def png(res: dict, path: Path) -> Path:
     a.legend(fontsize=8)
     for a in ax.ravel():
         a.set_xticks(x, names, fontsize=8)
-    fig.suptitle("X-15 lateral decoupling: the thesis's design, today's and the robust one")
+    fig.suptitle("X-15 lateral decoupling: the thesis's design, today's, the delay-model one and the "
+                 "robust one")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
