@@ -567,8 +567,10 @@ class X15LateralDecoupling(Scenario):
                         description=f"peak deflection from trim ({100 * u.travel_used:.3g} % of travel)")
             res.add(f"{pre}.time_saturated", sum(u.time_saturated_s for u in usage.values()),
                     unit="s", description="time any surface sat at a rate or position limit")
-            rate = max(float(np.max(np.abs(np.diff(f.response(f"act_{e}"))))) for e in ("aileron", "rudder"))
-            res.add(f"{pre}.peak_surface_rate", math.degrees(rate / (f.t[1] - f.t[0])), unit="deg/s",
+            lt = np.asarray(f.log.t)
+            rate = max(float(np.max(np.abs(np.diff(np.asarray(f.log[e])) / np.diff(lt))))
+                       for e in ("aileron", "rudder") if e in usage) if usage else 0.0
+            res.add(f"{pre}.peak_surface_rate", math.degrees(rate), unit="deg/s",
                     description="fastest aileron or rudder motion (the rate limit is 40 deg/s)")
             res.add(f"{pre}.peak_q", math.degrees(mt.peak_abs(f.t, f.response("q"))), unit="deg/s",
                     description="longitudinal axis: peak pitch rate")
