@@ -169,9 +169,12 @@ class SequentialScenario(Scenario):
 
     # -- campaigns ----------------------------------------------------------------------
     def campaign_case(self, options: RunOptions | None = None) -> CampaignCase:
-        """The loops closed on the nominal model and the checked doublet (``duration`` s) with
-        the scenario's limits: command tracking against the nominal linear prediction, each
-        off-axis peak within 10 % of the nominal prediction's, the flight completed."""
+        """The loops closed on the nominal model and the checked doublet (``duration`` s), flown
+        on each dispersed aircraft after a flight with no command (the baseline the doublet's
+        responses are measured against, so that what the sample's sensor biases and offsets do
+        without a command is not counted as the law's response), with the scenario's limits:
+        command tracking against the nominal linear prediction, each off-axis peak within 10 % of
+        the nominal prediction's, both flights completed; the time at an effector limit reported."""
         # lazy: the runner (numba), as run() gets it through Scenario.fly
         from flightsim.closedloop.flight import fly
 
@@ -186,15 +189,19 @@ class SequentialScenario(Scenario):
                       sensor_errors=False)
         others = [o for o in self.outputs if o != self.command]
         lin_peaks = {o: mt.peak_abs(nominal.t, nominal.linear_response(o)) for o in others}
-        leg = CampaignLeg("doublet", cmd, list(self.outputs), 0.0,
-                          {self.command: nominal.linear_response(self.command)})
+        legs = [CampaignLeg("no_command", {}, list(self.outputs)),
+                CampaignLeg("doublet", cmd, list(self.outputs), 0.0,
+                            {self.command: nominal.linear_response(self.command)})]
         metrics = [CampaignMetric("doublet.tracking_rms", "%", 100 * TRACKING_LIMIT,
                                   description=f"RMS of {self.command} minus the nominal linear prediction "
                                               "over the amplitude")]
         metrics += [CampaignMetric(f"doublet.off_axis.{o}_vs_linear", "%", 100 * OFF_AXIS_LIMIT,
                                    description=f"|peak {o} / the nominal linear peak - 1|") for o in others]
+        metrics.append(CampaignMetric("doublet.time_saturated", "s", None,
+                                      description="time an effector was clipped at its travel or moved "
+                                                  "at its rate limit (reported, as in run())"))
         metrics.append(CampaignMetric("completed", "", None, kind="true",
-                                      description="the flight flew its whole length"))
+                                      description="both flights flew their whole length"))
         units = {}
         sig_units = {s.name: s.unit for s in (*params.outputs, *params.states)}
         sig_units.update({"p_s": "rad/s", "r_s": "rad/s"})
@@ -203,9 +210,10 @@ class SequentialScenario(Scenario):
         evaluate = functools.partial(sequential_campaign_metrics, command=self.command, others=others,
                                      amplitude=self.amplitude, lin_peaks=lin_peaks)
         module = Path(__import__(type(self).__module__, fromlist=["_"]).__file__)
-        return CampaignCase(self.name, params, tp, ap, dt, self.duration, [leg], metrics, evaluate,
+        return CampaignCase(self.name, params, tp, ap, dt, self.duration, legs, metrics, evaluate,
                             dict(self.signals), module.with_name(f"{module.stem}.dispersions.toml"), units,
-                            f"{self.command} doublet {self.amplitude / DEG:g}, {self.duration:g} s")
+                            f"{self.command} doublet {self.amplitude / DEG:g}, {self.duration:g} s, "
+                            "against a flight with no command", baseline="no_command")
 
     def _metrics(self, res: ScenarioResult, key: str, f: Flight, amp: float, radius: float,
                  checked: bool) -> None:
@@ -263,9 +271,11 @@ class SequentialScenario(Scenario):
 
 def sequential_campaign_metrics(stats: dict, command: str, others: list, amplitude: float,
                                 lin_peaks: dict) -> dict:
-    """The campaign metrics of one sample of a sequential-loop scenario (see campaign_case)."""
+    """The campaign metrics of one sample of a sequential-loop scenario (see campaign_case; the
+    doublet's statistics are of its responses minus the same sample's no-command flight's)."""
     v = {"doublet.tracking_rms": 100 * stats[f"doublet.{command}.rms_ref"] / amplitude,
-         "completed": bool(stats["doublet.completed"])}
+         "doublet.time_saturated": stats.get("doublet.time_saturated", math.nan),
+         "completed": bool(stats["doublet.completed"] and stats["no_command.completed"])}
     for o in others:
         pred = lin_peaks[o]
         v[f"doublet.off_axis.{o}_vs_linear"] = (100 * abs(stats[f"doublet.{o}.peak"] / pred - 1.0)
