@@ -275,7 +275,7 @@ def sequential_campaign_metrics(stats: dict, command: str, others: list, amplitu
     doublet's statistics are of its responses minus the same sample's no-command flight's)."""
     v = {"doublet.tracking_rms": 100 * stats[f"doublet.{command}.rms_ref"] / amplitude,
          "doublet.time_saturated": stats.get("doublet.time_saturated", math.nan),
-         "completed": bool(stats["doublet.completed"] and stats["no_command.completed"])}
+         "completed": all(bool(v) for s, v in stats.items() if s.endswith(".completed"))}
     for o in others:
         pred = lin_peaks[o]
         v[f"doublet.off_axis.{o}_vs_linear"] = (100 * abs(stats[f"doublet.{o}.peak"] / pred - 1.0)
