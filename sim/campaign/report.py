@@ -166,8 +166,10 @@ def pngs(summary: dict, case, disp: Dispersions, out: Path) -> list[str]:
         fig.savefig(p, dpi=110)
         plt.close(fig)
         files.append(str(p))
-        # the metric that fails most often, against the top drivers of the margin
-        worst_m = max(limited,
+        # the judged metric that fails most often, against the top drivers of the margin (a
+        # reported metric, without a limit, never fails)
+        judged = [m for m in limited if m.limit is not None] or limited
+        worst_m = max(judged,
                       key=lambda m: 1 - (summary["metrics"][m.name].get("fraction_within_limit") or 0))
         drivers = [s["parameter"] for s in summary["sensitivity"][:3]]
         if drivers:
