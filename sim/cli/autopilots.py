@@ -1,7 +1,7 @@
 """``flightsim autopilots list [--json]``: the autopilot plugins, built-in and installed.
 
 A command-line module of its own so that building the ``flightsim`` parser does not import
-:mod:`flightsim.autopilots.base` (and python-control with it); the listing
+:mod:`flightsim.autopilots.registry` (and python-control with it); the listing
 imports it when it runs.
 """
 
@@ -13,7 +13,7 @@ import json
 
 def _cmd_list(args) -> int:
     # lazy: python-control; building the parser must not import it
-    from flightsim.autopilots.base import available
+    from flightsim.autopilots.registry import available
 
     infos = available()
     if args.json:

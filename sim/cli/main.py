@@ -20,7 +20,7 @@ from pathlib import Path
 from flightsim import __version__
 from flightsim.cli import simulate
 from flightsim.cli.simulate import CliError
-from flightsim.validation import check_output, check_outputs
+from flightsim.output_checks import check_output, check_outputs
 
 
 def one_blas_thread() -> None:
@@ -45,7 +45,7 @@ _PLUGGED = ("flightsim.cli.trim", "flightsim.cli.jsbsim", "flightsim.cli.fly", "
             "flightsim.cli.campaign")
 #: design methods: (subcommand, module with add_arguments(parser) and run(plant, args))
 _DESIGNS = (
-    ("falb-wolovich", "flightsim.autopilots.falb_wolovich"),
+    ("falb-wolovich", "flightsim.autopilots.falb_wolovich_command"),
     ("boksenbom-hood", "flightsim.autopilots.boksenbom_hood_command"),
     ("pairing", "flightsim.autopilots.pairing"),
     ("sequential", "flightsim.autopilots.loops"),

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from flightsim.jit import numba
 
-__all__ = ["atan2"]
+__all__ = ["atan2", "atan2_array"]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -29,3 +29,12 @@ def atan2(y, x):
     if yr < 0.0:
         return -0.5 * np.pi - np.arctan(x / y)
     return 0.0 * x
+
+
+_atan2_objects = np.frompyfunc(atan2.py_func, 2, 1)
+
+
+def atan2_array(y, x):
+    """:func:`atan2` elementwise over numpy arrays, from Python: the same function, uncompiled
+    (compiling a ufunc of it costs more at start-up than the few short arrays it ever sees)."""
+    return _atan2_objects(y, x).astype(np.result_type(y, x, np.float64))
