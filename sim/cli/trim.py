@@ -108,7 +108,7 @@ class _BadInput(ValueError):
 
 def _condition(args, params):
     # lazy: numba; building the parser must not compile
-    from flightsim.analysis.trim import FlightCondition
+    from flightsim.analysis.flight_condition import FlightCondition
 
     ref = params.aircraft.reference
     speed = args.speed_fps
@@ -257,7 +257,8 @@ def _cmd_linearize(args) -> int:
 
     def go(a):
         # lazy: python-control, for linearize only
-        from flightsim.analysis.linearize import STATE_SETS, linearize
+        from flightsim.analysis.coordinate_map import STATE_SETS
+        from flightsim.analysis.linearize import linearize
 
         if jsbsim_cli.is_stock(a.aircraft):  # a stock JSBSim model (jsbsim:NAME)
             _no_planet_for_stock(a)
