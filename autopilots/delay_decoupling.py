@@ -222,7 +222,7 @@ def augment_with_integrators(plant: ct.StateSpace) -> ct.StateSpace:
 
 #: frequencies (rad/s) of the margins of a loop with integrators: two decades below the X-15's
 #: slowest lateral mode (spiral, 0.0035 1/s) to far above the delay model's root
-INTEGRAL_GRID = np.logspace(-4, 5, 2 * mg.N_GRID)
+INTEGRAL_GRID = np.logspace(-4, 5, 1600)
 
 
 @dataclass
