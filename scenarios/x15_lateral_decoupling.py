@@ -30,36 +30,42 @@ one thing of the linear prediction that breaks exact decoupling (the
 continuous closed loop is exactly diagonal), and it shows as the linear
 prediction's off-axis response.
 
-The law judged is the robust one (issue 19): the same method on that plant with,
-in front of each actuator, a first-order model of the loop delay
-(autopilots/delay_decoupling.py). A decoupling law cancels the rudder's and the
-sideslip's rolling moments with the aileron as they arise; a delay shifts that
-answer, and the law above (today's) loses about 1.9 % of interaction per frame
-of delay: 0.93 % with the hold's half frame alone, 2.85 % on the JSBSim plant,
-which applies the commands one frame late. The robust law models 1.5 frames
-(7.5 ms: the hold plus one frame, the JSBSim plant's and the campaign's mean
-computation delay) and runs the delay model itself (two controller states), so
-that on the model with that delay the decoupling is exact. Its extra roots
-come from a search over the extra roots and the modelled delay
-(tools/x15_robust_trade.py): phi -60 rad/s (a faster phi root shortens the phi
-channel's answer to a mistimed aileron and halves the interaction per frame of
-mismatch against -20), beta -5 as before, and -1/tau for the delay model in
-each channel. Flown: 0.95 % on flightsim's plant (half a frame, one frame less
-than modelled), 0.13 % on JSBSim's.
+The delay-model law (issue 19's first robust law): the same method on that plant with, in
+front of each actuator, a first-order model of the loop delay (autopilots/delay_decoupling.py).
+A decoupling law cancels the rudder's and the sideslip's rolling moments with the aileron as
+they arise; a delay shifts that answer, and the law above (today's) loses about 1.9 % of
+interaction per frame of delay: 0.93 % with the hold's half frame alone, 2.85 % on the JSBSim
+plant, which applies the commands one frame late. The delay-model law models 1.5 frames (7.5
+ms: the hold plus one frame, the JSBSim plant's and the campaign's mean computation delay) and
+runs the delay model itself, so that on the model with that delay the decoupling is exact; its
+extra roots (phi -60, beta -5, -1/tau) come from a search (tools/x15_robust_trade.py). It
+meets the campaign's limits with the computation delay alone, but not with the default
+dispersions: Parashar's 29 s phi root (-0.0346) holds the bank so softly that a 1 % error in a
+rolling-moment derivative (Cl_deltaR, Cl_deltaA, Cl_beta) rolls a held 1 deg sideslip far past
+the 0.02 deg limit.
 
-For comparison, today's law (actuators, no delay model) and the same method
-without the actuators (the thesis's design: Parashar's four roots on the
-four-state plant) fly through the same actuators: the cost of ignoring the
-delay, and of ignoring the actuators.
+The law judged is the robust one: the delay-model law plus integral action on phi and beta
+(:func:`flightsim.autopilots.delay_decoupling.design_integral`: Falb-Wolovich on the plant with
+actuators, delay model and the integrals of the outputs, so the nominal closed loop stays
+exactly diagonal and a constant moment error leaves no steady off-axis offset), with its own
+roots, not Parashar's: phi a triple root at -10 rad/s and beta a triple at -4 (with -60, -5 and
+-1/tau as before), fast enough that the rudder's rolling moment error during the sideslip step
+is answered within the limit; and in front of each channel a critically damped second-order
+command filter of 1 s, so that a 1 deg command asks for small roll and yaw accelerations (an
+error of the product of inertia Ixz or of a control derivative turns those into the other axis,
+and the surfaces stay far from the 40 deg/s rate limits). The trade against the thesis's,
+today's and the delay-model law is tools/x15_robust_trade.py.
 
-Campaign (``flightsim campaign x15-lateral-decoupling``): the robust law on the
-dispersed aircraft, with the requirements of ``REQUIREMENTS``. With the computation
-delay alone it meets them; with the default dispersions no law of this form can:
-the 29 s phi root (Parashar's -0.0346) holds the bank angle so softly that a
-rolling-moment error of 1 % (Cl_deltaR, Cl_deltaA, Cl_beta) rolls a steady 1 deg
-sideslip by several degrees (limit 0.02 deg), and the 0.05 deg sensor biases
-and engagement offsets are 5 % of the 1 deg step on metrics that measure the
-perturbation from trim (issue 19 note).
+For comparison, the delay-model law, today's law (actuators, no delay model) and the same
+method without the actuators (the thesis's design: Parashar's four roots on the four-state
+plant) fly through the same actuators: the cost of ignoring the delay, and of ignoring the
+actuators.
+
+Campaign (``flightsim campaign x15-lateral-decoupling``): the robust law on the dispersed
+aircraft, with the requirements of ``REQUIREMENTS``. Each sample flies a flight with no command
+first, and every step is measured against it (``CampaignCase.baseline``): the 0.05 deg sensor
+biases and engagement offsets are 5 % of the 1 deg step, and the law holds the biased
+measurement, not the trim.
 
 The thesis, like the default run, flies on a flat Earth. ``--planet round|wgs84
 [--latitude-deg --longitude-deg --heading-deg]`` flies the same condition on that planet
@@ -116,20 +122,48 @@ PHI_ACTUATOR_ROOT = -20.0
 BETA_ACTUATOR_ROOT = -5.0
 #: control rate, Hz (one RK4 step per frame)
 RATE_HZ = 200.0
-#: the robust law (autopilots/delay_decoupling.py): the loop delay it models, s, and its extra
-#: roots, as the search over them (tools/x15_robust_trade.py, delay_decoupling.search and
-#: .choose) picks: the sampled linear loop flown at 0, 1 and 2 frames of computation delay
-#: (flightsim's plant, JSBSim's, the campaign's upper end); among the candidates within
-#: SEARCH_TOLERANCE of the least worst-case off-axis peak, the largest disk margin, then delay
-#: margin, then the slowest roots. The pick: 7.5 ms (the hold's half frame plus one frame,
-#: JSBSim's), phi -60 (-80 gives the same margins; -20, today's, twice the peak per frame of
-#: mismatch), beta -5 (the rate limit, above; -3 loses disk margin)
+#: the delay-model law (autopilots/delay_decoupling.py, issue 19's first robust law): the loop
+#: delay it models, s, and its extra roots, as the search over them (tools/x15_robust_trade.py,
+#: delay_decoupling.search and .choose) picks: the sampled linear loop flown at 0, 1 and 2 frames
+#: of computation delay (flightsim's plant, JSBSim's, the campaign's upper end); among the
+#: candidates within SEARCH_TOLERANCE of the least worst-case off-axis peak, the largest disk
+#: margin, then delay margin, then the slowest roots. The pick: 7.5 ms (the hold's half frame
+#: plus one frame, JSBSim's), phi -60 (-80 gives the same margins; -20, today's, twice the peak
+#: per frame of mismatch), beta -5 (the rate limit, above; -3 loses disk margin)
 DESIGN_DELAY_S = 1.5 / RATE_HZ
-ROBUST_PHI_ROOT = -60.0
-ROBUST_BETA_ROOT = -5.0
+DELAY_PHI_ROOT = -60.0
+DELAY_BETA_ROOT = -5.0
 SEARCH_EXTRA_ROOTS = {"phi": [-20.0, -40.0, -60.0, -80.0], "beta": [-3.0, -5.0]}
 SEARCH_TAUS_S = [1.0 / RATE_HZ, 1.5 / RATE_HZ, 2.0 / RATE_HZ]
 SEARCH_TOLERANCE = 0.002
+#: the robust law, the one judged (autopilots/delay_decoupling.design_integral): the delay
+#: model above plus integral action on phi and beta, five roots per channel (Falb-Wolovich
+#: indices 4 + 4 on the plant with actuators, delay model and output integrals). Its own roots,
+#: not Parashar's (see the module docstring): phi a triple root at ROBUST_PHI_ROOT (rad/s), beta
+#: a triple at ROBUST_BETA_ROOT; each channel keeps the actuator root of the delay-model law
+#: (phi -60, beta -5) and the delay model's -1/tau. The linear search of
+#: tools/x15_robust_trade.py over INTEGRAL_SEARCH (the loop with a rolling-moment derivative two
+#: sigma off) wants phi fast: -10 holds the worst such error to 0.9 % (-4: 9-10 %), its delay
+#: margin 29 ms. Then 60-sample campaigns (seed 0, default file) picked the rest: without command
+#: filters phi -8/beta -2 passed 40/60, -10/-3 50/60, -10/-4 35/60 (the fast roots' roll and yaw
+#: accelerations meet the Ixz error); with the filters -10/-3 (0.5 s) and -10/-4 (1 s) 60/60,
+#: the latter with the larger margin (worst interaction 1.1 % against 1.2 %)
+ROBUST_PHI_ROOT = -10.0
+ROBUST_BETA_ROOT = -4.0
+#: the robust law's command filters, s (critically damped second order, per channel): they set
+#: how fast a command is followed, so the fast feedback roots above do not ask for large roll and
+#: yaw accelerations (an error in Ixz or a control derivative turns those into the other axis)
+ROBUST_COMMAND_FILTER_S = {"phi": 1.0, "beta": 1.0}
+INTEGRAL_SEARCH = {"phi": [-4.0, -6.0, -8.0, -10.0], "beta": [-2.0, -3.0, -4.0]}
+
+
+def robust_roots(phi_root: float = ROBUST_PHI_ROOT, beta_root: float = ROBUST_BETA_ROOT,
+                 tau_s: float = DESIGN_DELAY_S) -> dict[str, list[complex]]:
+    """The robust law's five roots per channel from its triple roots (see ROBUST_PHI_ROOT)."""
+    return {"phi": [phi_root] * 3 + [DELAY_PHI_ROOT, -1.0 / tau_s],
+            "beta": [beta_root] * 3 + [DELAY_BETA_ROOT, -1.0 / tau_s]}
+
+
 #: short-period damping the pitch-rate damper is tuned for
 SHORT_PERIOD_DAMPING = 0.5
 #: the pass-criteria step, rad; when it starts, s; how long a flight lasts, s
@@ -147,7 +181,8 @@ CAMPAIGN_DURATION = 30.0
 #: the campaign's nominal computation delay, frames: the mean of its dispersion (one frame, as
 #: JSBSim applies the commands); the tracking reference is the linear prediction with it
 CAMPAIGN_NOMINAL_DELAY_FRAMES = 1.0
-#: steady-state error limit (full length only: the phi channel needs ~150 s to settle)
+#: steady-state error limit (full length only; the robust law settles in ~7 s, the laws with
+#: Parashar's 29 s phi root need ~150 s)
 SSE_LIMIT = 0.02
 
 HERE = Path(__file__).parent
@@ -184,7 +219,7 @@ class Law:
     design: fw.FalbWolovichDesign
     states: list[str]
     autopilot: LinearAutopilot
-    delay: dd.DelayDecoupling | None = None
+    delay: dd.DelayDecoupling | dd.IntegralDecoupling | None = None  # a law with states
 
 
 # ------------------------------------------------------------------------------ set-up
@@ -232,13 +267,14 @@ def pitch_damper_gain(tp: TrimPoint, zeta: float = SHORT_PERIOD_DAMPING) -> tupl
 
 
 def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
-    """The robust design (delay model), today's augmented design and the thesis's (no actuators),
-    each with the pitch damper."""
+    """The robust design (delay model and integral action), the delay-model design, today's
+    augmented design and the thesis's (no actuators), each with the pitch damper."""
     aug = linearize(tp, states=LAT + ACT, axes="stability", inputs=["aileron", "rudder"],
                     outputs=list(CHANNELS))
-    robust = dd.design(aug.sys, {"phi": [*PHI_ROOTS, ROBUST_PHI_ROOT],
-                                 "beta": [*BETA_ROOTS, ROBUST_BETA_ROOT]}, DESIGN_DELAY_S,
-                       dc_gain={"phi": 1.0, "beta": 1.0})
+    robust = dd.design_integral(aug.sys, robust_roots(), DESIGN_DELAY_S, ROBUST_COMMAND_FILTER_S)
+    delay = dd.design(aug.sys, {"phi": [*PHI_ROOTS, DELAY_PHI_ROOT],
+                                "beta": [*BETA_ROOTS, DELAY_BETA_ROOT]}, DESIGN_DELAY_S,
+                      dc_gain={"phi": 1.0, "beta": 1.0})
     lat = linearize(tp, states=LAT, axes="stability", inputs=["aileron", "rudder"],
                     outputs=list(CHANNELS))
     d_aug = fw.design(aug.sys, poles={"phi": [*PHI_ROOTS, PHI_ACTUATOR_ROOT],
@@ -246,7 +282,9 @@ def lateral_laws(tp: TrimPoint, k_q: float) -> dict[str, Law]:
                       dc_gain={"phi": 1.0, "beta": 1.0})
     d_th = fw.design(lat.sys, poles={"phi": list(PHI_ROOTS), "beta": list(BETA_ROOTS)},
                      dc_gain={"phi": 1.0, "beta": 1.0})
-    return {"robust": _robust_law(robust, k_q),
+    return {"robust": _dynamic_law("robust", "robust: delay model and integral action", robust, k_q),
+            "delay": _dynamic_law("delay", f"delay model ({1e3 * delay.tau_s:g} ms), Parashar's roots",
+                                  delay, k_q),
             "augmented": _law("augmented", "designed with the actuators", d_aug, LAT + ACT, k_q),
             "thesis": _law("thesis", "thesis's design (no actuators)", d_th, LAT, k_q)}
 
@@ -265,8 +303,8 @@ def lateral_controller(law: Law) -> ct.StateSpace:
                  inputs=[f"{c}_cmd" for c in CHANNELS] + states, outputs=["aileron", "rudder"])
 
 
-def _robust_law(law: dd.DelayDecoupling, k_q: float) -> Law:
-    """The delay-model law (a dynamic controller: it runs its delay model) with the pitch damper."""
+def _dynamic_law(key: str, label: str, law, k_q: float) -> Law:
+    """A law that runs states of its own (delay model, integrators) with the pitch damper."""
     lat = law.controller()
     meas = [*LAT, *ACT, "q"]
     nc = lat.nstates
@@ -276,10 +314,9 @@ def _robust_law(law: dd.DelayDecoupling, k_q: float) -> Law:
     D[:2, :-1] = lat.D
     D[2, -1] = k_q
     sys_ = ct.ss(lat.A, B, C, D, inputs=[f"{c}_cmd" for c in CHANNELS] + meas, outputs=EFFECTORS,
-                 name="delay-decoupling-robust+pitch-damper")
+                 name=f"{lat.name}-{key}+pitch-damper")
     ap = LinearAutopilot(sys_, rate_hz=RATE_HZ, method="zoh")
-    return Law("robust", f"robust: designed with actuators and a {1e3 * law.tau_s:g} ms delay", law.design,
-               [*LAT, *ACT, *lat.state_labels], ap, law)
+    return Law(key, label, law.design, [*LAT, *ACT, *lat.state_labels], ap, law)
 
 
 def _law(key: str, label: str, d: fw.FalbWolovichDesign, states: list[str], k_q: float) -> Law:
@@ -299,7 +336,8 @@ class X15LateralDecoupling(Scenario):
 
     name = "x15-lateral-decoupling"
     flies_on_planets = True
-    title = ("X-15 lateral decoupling: Gilbert's law, designed with the actuators and the loop delay, "
+    title = ("X-15 lateral decoupling: Gilbert's law, designed with the actuators, the loop delay and "
+             "integral action, "
              "on the nonlinear X-15")
     aircraft = ("X-15 (aircraft/x15.toml) at Parashar's Table 4.1 condition: 6,000 ft/s, "
                 "qbar 200 psf, alpha 20 deg, level at 123,248 ft; aileron and rudder actuators "
@@ -307,19 +345,20 @@ class X15LateralDecoupling(Scenario):
     verifies = (
         "That a decoupling law designed on the linear model decouples the nonlinear aircraft.\n"
         "Gilbert/Falb-Wolovich state feedback, designed on the exact stability-axis linearization "
-        "(beta, phi, p, r) augmented with the aileron and rudder actuator states and a first-order "
-        "model of the 7.5 ms loop delay (hold + one frame) in front of each, with Parashar's "
-        "closed-loop roots (phi -0.0346, -0.693; beta -0.346 +- 3.14j) plus the root each channel "
-        "gains from its actuators (phi -60, beta -5 rad/s) and from the delay model (-1/7.5 ms), "
-        "unit steady-state gains; flown at 200 Hz on the nonlinear X-15 with rate- and "
+        "(beta, phi, p, r) augmented with the aileron and rudder actuator states, a first-order "
+        "model of the 7.5 ms loop delay (hold + one frame) in front of each and the integrals of "
+        "phi and beta (integral action), with its own roots (phi triple -10 and -60, beta triple -4 "
+        "and -5 rad/s, and -1/7.5 ms each for the delay model) and 1 s critically damped command "
+        "filters, unit steady-state gains; flown at 200 Hz on the nonlinear X-15 with rate- and "
         "position-limited actuators. The longitudinal "
         "axis is held by a pitch-rate damper on the elevator (short-period damping 0.5; alone "
         "0.01), the throttle at trim.\n"
         "Pass, for 1 deg phi and beta steps flown 200 s: each flight stable (completed, sampled "
         "closed loop inside the unit circle), peak off-axis response <= 2 % of the step, commanded "
         "channel within 2 % RMS (of the step) of the linear prediction, and settled within 2 % of "
-        "the command. Reported beside: today's law (no delay model, phi root -20) and the thesis's "
-        "design (no actuators) flown through the same actuators, the robust law's disk and delay "
+        "the command. Reported beside: the delay-model law with Parashar's roots, today's law (no "
+        "delay model, phi root -20) and the thesis's design (no actuators) flown through the same "
+        "actuators, the robust law's disk and delay "
         "margins, and a 1-10 deg sweep of the step.")
 
     def add_arguments(self, parser) -> None:
@@ -345,7 +384,7 @@ class X15LateralDecoupling(Scenario):
         prog = options.progress
         where = Where.from_options(options)
         places = DEFAULT_PLACES if where.flat else (where,)
-        n_flights = 6 + (0 if not sweep else 4 * len(sweep)) + 1 + len(places)
+        n_flights = 8 + (0 if not sweep else 4 * len(sweep)) + 1 + len(places)
         prog.start(n_flights, "trim, linearize, design")
 
         params = where.build(load_aircraft("x15"))
@@ -367,11 +406,12 @@ class X15LateralDecoupling(Scenario):
                                                          law.design.closed_loop_poles]}
                                for k, law in laws.items()}
         res.add("design.closed_loop_stable", laws["robust"].design.closed_loop_stable, kind="true",
-                description="continuous design poles (Parashar's roots + actuator and delay-model "
-                            "roots) in the LHP")
+                description="continuous design poles (its own roots + the actuator, delay-model "
+                            "and integrator roots) in the LHP")
         res.add("design.relative_degrees", float(sum(laws["robust"].design.d)), unit="1",
-                description="sum of the relative degrees of the plant with actuators and delay "
-                            "model (3 + 3; 2 + 2 without the delay model, 1 + 1 without actuators)")
+                description="sum of the Falb-Wolovich indices of the plant with actuators, delay "
+                            "model and output integrals (4 + 4; 3 + 3 without the integrals, 2 + 2 "
+                            "without the delay model, 1 + 1 without actuators)")
         rob = laws["robust"].delay.robustness()
         dm = rob.disk_margins()
         per, alls = rob.delay_margins()
@@ -387,11 +427,6 @@ class X15LateralDecoupling(Scenario):
         res.add("pitch_damper.K_q", k_q, unit="rad/(rad/s)",
                 description=f"elevator per pitch rate; short-period damping {z_open:.3f} -> "
                             f"{z_closed:.3f}")
-        g_rate = abs(laws["robust"].design.G[:, 1]).max() * AMPLITUDE / 0.05
-        res.add("beta_step.initial_surface_rate", math.degrees(g_rate), unit="deg/s",
-                description="surface rate a 1 deg beta step asks at once (G beta_cmd / tau); "
-                            "the rate limit is 40 deg/s")
-
         flights: dict[str, dict[str, Flight]] = {}
         for key, law in laws.items():
             radius = sampled_closed_loop_radius(plant, law.autopilot, exclude=["altitude"])
@@ -403,7 +438,8 @@ class X15LateralDecoupling(Scenario):
                 flights[key][ch] = f
                 res.flights[f"{key}/{ch}_step"] = f
                 if key == "robust" or ch == "beta":  # into the recording now, written while we fly on
-                    how = {"robust": "robust (actuators and delay)",
+                    how = {"robust": "robust (actuators, delay, integral action)",
+                           "delay": "delay model, Parashar's roots",
                            "augmented": "designed with actuators"}.get(key,
                                                                        "thesis design (no actuators)")
                     res.record_flight(f"{ch} step {AMPLITUDE / DEG:g} deg, {how}", f,
@@ -426,14 +462,16 @@ class X15LateralDecoupling(Scenario):
         if options.png_dir is not None:
             self._pngs(res, flights, options.png_dir)
         if options.quick:
-            res.notes.append(f"quick form: {duration:g} s flights (the phi channel's 29 s time "
-                             "constant has not settled: no steady-state limit), no sweep")
+            res.notes.append(f"quick form: {duration:g} s flights (no steady-state limit: the "
+                             "comparison laws' 29 s phi root has not settled), no sweep")
         return res
 
     # -- campaigns ----------------------------------------------------------------------
     def campaign_case(self, options: RunOptions | None = None, law_key: str = "robust") -> CampaignCase:
-        """The robust law (or ``law_key``: ``"augmented"``, today's; ``"thesis"``), designed on the
-        nominal model, and its 1 deg phi and beta steps (``CAMPAIGN_DURATION`` s each) with the
+        """The robust law (or ``law_key``: ``"delay"``, the delay model alone; ``"augmented"``,
+        today's; ``"thesis"``), designed on the nominal model, and its 1 deg phi and beta steps
+        (``CAMPAIGN_DURATION`` s each, measured against a flight with no command on the same
+        dispersed aircraft, the baseline leg ``no_command``) with the
         scenario's interaction and tracking limits; the tracking reference is the nominal linear
         prediction with the campaign's nominal computation delay (``CAMPAIGN_NOMINAL_DELAY_FRAMES``,
         the mean of the default file's: the sampled linear loop of
@@ -447,7 +485,10 @@ class X15LateralDecoupling(Scenario):
         dt = 1.0 / RATE_HZ
         lat = linearize(tp, states=LAT + ACT, axes="stability", inputs=["aileron", "rudder"],
                         outputs=list(CHANNELS)).sys
-        legs = []
+        # the same dispersed aircraft flown with no command first: every leg is measured against
+        # it (sensor biases and engagement offsets are 5 % of the 1 deg step; the law holds the
+        # biased measurement, not the trim)
+        legs = [CampaignLeg("no_command", {}, list(CHANNELS))]
         for ch in CHANNELS:
             cmd = {ch: Step(AMPLITUDE, T_STEP)}
             _, y = dd.sampled_step_response(lat, lateral_controller(law), dt, CAMPAIGN_DURATION, ch,
@@ -463,12 +504,13 @@ class X15LateralDecoupling(Scenario):
                    CampaignMetric("beta_step.tracking_rms", "%", 100 * TRACKING_LIMIT,
                                   description="RMS of beta minus the nominal linear prediction / step"),
                    CampaignMetric("completed", "", None, kind="true",
-                                  description="both flights flew their whole length")]
+                                  description="the three flights flew their whole length")]
         units = {m: ("rad/s" if m in ("p", "q", "r") else "rad") for m in law.autopilot.measurements}
         return CampaignCase(self.name, params, tp, law.autopilot, dt, CAMPAIGN_DURATION, legs, metrics,
                             campaign_metrics, dict(SIGNALS), HERE / DEFAULT_DISPERSIONS, units,
-                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s",
-                            requirements=list(REQUIREMENTS))
+                            f"{law.label}, 1 deg phi and beta steps, {CAMPAIGN_DURATION:g} s, "
+                            "against a flight with no command",
+                            requirements=list(REQUIREMENTS), baseline="no_command")
 
     def _planets(self, res: ScenarioResult, places, prog) -> None:
         """The flat Earth against the round and rotating Earth (an additive, reported section;
@@ -525,6 +567,11 @@ class X15LateralDecoupling(Scenario):
                         description=f"peak deflection from trim ({100 * u.travel_used:.3g} % of travel)")
             res.add(f"{pre}.time_saturated", sum(u.time_saturated_s for u in usage.values()),
                     unit="s", description="time any surface sat at a rate or position limit")
+            lt = np.asarray(f.log.t)
+            rate = max(float(np.max(np.abs(np.diff(np.asarray(f.log[e])) / np.diff(lt))))
+                       for e in ("aileron", "rudder") if e in usage) if usage else 0.0
+            res.add(f"{pre}.peak_surface_rate", math.degrees(rate), unit="deg/s",
+                    description="fastest aileron or rudder motion (the rate limit is 40 deg/s)")
             res.add(f"{pre}.peak_q", math.degrees(mt.peak_abs(f.t, f.response("q"))), unit="deg/s",
                     description="longitudinal axis: peak pitch rate")
         else:
@@ -534,7 +581,8 @@ class X15LateralDecoupling(Scenario):
 
     def _comparison(self, res: ScenarioResult, flights) -> None:
         rows = []
-        for key, lab in (("robust", "robust: actuators and delay"),
+        for key, lab in (("robust", "robust: delay model, integral action"),
+                         ("delay", "delay model, Parashar's roots"),
                          ("augmented", "designed with the actuators"),
                          ("thesis", "thesis's design, no actuators")):
             f_phi, f_beta = flights[key]["phi"], flights[key]["beta"]
@@ -591,13 +639,14 @@ class X15LateralDecoupling(Scenario):
                      if v <= INTERACTION_LIMIT and aug["status"][k] == "ok"), default=None)
         res.add("sweep.largest_decoupled_step", sweep[k_max] if k_max is not None else 0.0,
                 unit="deg", description="largest swept beta step whose phi interaction stays <= 2 % "
-                                        "(designed with the actuators)")
+                                        "(the robust law)")
         res.add("sweep.beta_step_interaction_at_max", 100 * aug["beta_step.phi_over_beta"][-1],
                 unit="%", description=f"at {sweep[-1]:g} deg ({aug['status'][-1].split(':')[0]})")
 
     def _pngs(self, res, flights, directory) -> None:
         chans = [angle("phi", "φ"), angle("beta", "β")]
-        for key, title in (("robust", "X-15, the robust law: actuators and delay in the design"),
+        for key, title in (("robust", "X-15, the robust law: actuators, delay and integral action"),
+                           ("delay", "X-15, the delay-model law with Parashar's roots"),
                            ("augmented", "X-15, Gilbert's law designed with the actuators"),
                            ("thesis", "X-15, the thesis's law (no actuators) through the actuators")):
             cells = {}

@@ -1,12 +1,15 @@
 """The X-15 lateral law's robustness trade: the thesis's design, today's and the robust one.
 
 For each design of ``scenarios/x15_lateral_decoupling.py`` (the thesis's, without actuators;
-today's, with the actuators; the robust one, with actuators and a delay model): the off-axis
+today's, with the actuators; the delay-model one, with actuators and a delay model; the robust
+one, judged, with the delay model, integral action and its own roots): the off-axis
 peak of the sampled linear loop at 0, 1 and 2 frames of computation delay (0: flightsim's
 plant, 1: JSBSim's), the disk margins and delay margins at the plant input (the plant with its
 actuators; autopilots/margins.py), and the campaign pass probability with its 95 %
 Clopper-Pearson interval, with the default dispersions and with the computation delay alone.
-Then the search over the robust law's extra roots and modelled delay that chose it.
+Then the search over the delay-model law's extra roots and modelled delay that chose it, and
+the search over the robust law's triple roots (nominal interaction, margins, and the off-axis
+peak with a rolling-moment derivative off by two sigma of the default dispersions).
 
     python tools/x15_robust_trade.py [-n 200] [--seed 0] [--workers 2] [--out runs/x15-robust-trade]
                                      [--no-campaign] [--json]
@@ -41,17 +44,22 @@ from flightsim.core.model import load_aircraft  # noqa: E402
 from flightsim.core.params import build  # noqa: E402
 from flightsim.scenarios import x15_lateral_decoupling as x15  # noqa: E402
 
-KEYS = ("thesis", "augmented", "robust")
+KEYS = ("thesis", "augmented", "delay", "robust")
 LABELS = {"thesis": "thesis (no actuators)", "augmented": "today (actuators)",
-          "robust": "robust (actuators + delay)"}
+          "delay": "delay model (+ loop delay)", "robust": "robust (+ integral action)"}
+#: two sigma of the default file's rolling-moment derivative errors, as factors on the linear
+#: plant's p-row entries (stability axes: act_rudder, act_aileron, beta), for the integral search
+MOMENT_ERRORS = {"Cl_rudder -40 %": ("act_rudder", 0.6), "Cl_rudder +40 %": ("act_rudder", 1.4),
+                 "Cl_aileron +20 %": ("act_aileron", 1.2), "Cl_beta +30 %": ("beta", 1.3)}
 FILES = {"default": x15.DEFAULT_DISPERSIONS, "delay": "x15_lateral_decoupling.delay.dispersions.toml"}
 DELAYS = (0.0, 1.0, 2.0)
 
 
-def margins(plant: ct.StateSpace, ctrl: ct.StateSpace) -> dict:
-    """Disk and delay margins at the plant input."""
-    rb = mg.robustness([mg.LoopBreak("plant input", dd.loop_at_plant_input(plant, ctrl),
-                                     list(plant.input_labels))])
+def margins(plant: ct.StateSpace, ctrl: ct.StateSpace, integral=None) -> dict:
+    """Disk and delay margins at the plant input (of ``integral``, an IntegralDecoupling, on its
+    own grid)."""
+    rb = integral.robustness() if integral is not None else mg.robustness(
+        [mg.LoopBreak("plant input", dd.loop_at_plant_input(plant, ctrl), list(plant.input_labels))])
     dm = rb.disk_margins()
     per, alls = rb.delay_margins()
     a = dm.all_loops
@@ -90,7 +98,8 @@ def trade(args) -> dict:
         for q in DELAYS:
             pk = dd.sampled_step_peaks(plant, ctrl, dt, x15.CAMPAIGN_DURATION, q, substeps=1)
             inter[q] = 100 * pk["beta"]["phi"]
-        rows[key] = {"label": LABELS[key], "interaction_pct": inter, **margins(plant, ctrl),
+        il = laws[key].delay if isinstance(laws[key].delay, dd.IntegralDecoupling) else None
+        rows[key] = {"label": LABELS[key], "interaction_pct": inter, **margins(plant, ctrl, il),
                      "campaign": {}}
         if not args.no_campaign:
             for which in FILES:
@@ -104,12 +113,32 @@ def trade(args) -> dict:
                "tau_ms": 1e3 * c.tau_s, "interaction_pct": {q: 100 * v for q, v in c.interaction.items()},
                "worst_pct": 100 * c.worst, "disk_alpha": c.disk_alpha,
                "delay_margin_ms": 1e3 * c.delay_margin_s} for c in cands]
+    integral = []
+    for pr in x15.INTEGRAL_SEARCH["phi"]:
+        for br in x15.INTEGRAL_SEARCH["beta"]:
+            law = dd.design_integral(plant, x15.robust_roots(pr, br), x15.DESIGN_DELAY_S,
+                                     x15.ROBUST_COMMAND_FILTER_S)
+            ctrl = law.controller()
+            inter = {q: 100 * max(v for c, row in dd.sampled_step_peaks(plant, ctrl, dt, 20.0, q,
+                                                                         substeps=1).items()
+                                  for o, v in row.items() if o != c) for q in DELAYS}
+            pert = {}
+            for name, (state, factor) in MOMENT_ERRORS.items():
+                A = np.array(plant.A, float)
+                A[list(plant.state_labels).index("p"), list(plant.state_labels).index(state)] *= factor
+                P = ct.ss(A, plant.B, plant.C, plant.D, states=plant.state_labels,
+                          inputs=plant.input_labels, outputs=plant.output_labels)
+                pk = dd.sampled_step_peaks(P, ctrl, dt, 20.0, 1.0, substeps=1)
+                pert[name] = 100 * max(v for c, row in pk.items() for o, v in row.items() if o != c)
+            integral.append({"phi_root": pr, "beta_root": br, "interaction_pct": inter,
+                             "moment_error_pct": pert, **margins(plant, None, law)})
     pick = dd.choose(cands, x15.SEARCH_TOLERANCE)
     chosen = {"phi_root": pick.extra_roots["phi"], "beta_root": pick.extra_roots["beta"],
               "tau_ms": 1e3 * pick.tau_s}
-    scenario = {"phi_root": x15.ROBUST_PHI_ROOT, "beta_root": x15.ROBUST_BETA_ROOT,
+    scenario = {"phi_root": x15.DELAY_PHI_ROOT, "beta_root": x15.DELAY_BETA_ROOT,
                 "tau_ms": 1e3 * x15.DESIGN_DELAY_S}
     return {"designs": rows, "search": search, "chosen": chosen, "scenario": scenario,
+            "integral_search": integral,
             "scenario_is_chosen": all(abs(chosen[k] - scenario[k]) < 1e-9 for k in chosen)}
 
 
@@ -136,7 +165,7 @@ def text(res: dict) -> str:
     out.append("interaction: peak |phi| over a 1 deg beta step / step, sampled linear loop, 30 s, "
                "0/1/2 frames of computation delay (flightsim's plant has 0, JSBSim's 1); margins "
                "at the plant input, all loops at once; P pass: passes/n [95 % Clopper-Pearson]")
-    out.append("search (robust law: extra roots and modelled delay), best first:")
+    out.append("search (delay-model law: extra roots and modelled delay), best first:")
     for s in res["search"][:8]:
         i = s["interaction_pct"]
         out.append(f"  phi {s['phi_root']:g}, beta {s['beta_root']:g}, tau {s['tau_ms']:g} ms: "
@@ -147,6 +176,16 @@ def text(res: dict) -> str:
                f"disk margin, then delay margin, then slowest roots): phi {c['phi_root']:g}, beta "
                f"{c['beta_root']:g}, tau {c['tau_ms']:g} ms; the scenario's law "
                f"{'is' if res['scenario_is_chosen'] else 'is NOT'} this one")
+    out.append("search (robust law: phi and beta triple roots, 1 s command filters): nominal "
+               "interaction 0/1/2 fr, worst with a rolling-moment derivative 2 sigma off (1 fr), margins")
+    for s in res.get("integral_search", []):
+        i = s["interaction_pct"]
+        out.append(f"  phi {s['phi_root']:g}, beta {s['beta_root']:g}: {i[0.0]:.2g} / {i[1.0]:.2g} / "
+                   f"{i[2.0]:.2g} %, moment error {max(s['moment_error_pct'].values()):.3g} %, disk "
+                   f"alpha {s['disk_alpha']:.3g}, delay margin {s['delay_margin_ms']:.3g} ms")
+    out.append(f"the scenario's robust law: phi {x15.ROBUST_PHI_ROOT:g}, beta {x15.ROBUST_BETA_ROOT:g} "
+               "(faster phi roots answer the moment errors, at the cost of delay margin; the pick "
+               "among the fast candidates is the campaign's, scenarios/x15_lateral_decoupling.py)")
     return "\n".join(out)
 
 
@@ -157,7 +196,7 @@ def png(res: dict, path: Path) -> Path:
     fig, ax = plt.subplots(2, 2, figsize=(12, 8))
     a = ax[0, 0]
     for k, q in enumerate(DELAYS):
-        a.bar(x + (k - 1) * 0.25, [max(r["interaction_pct"][q], 1e-3) for r in rows], 0.25,
+        a.bar(x + (k - 1) * 0.25, [max(r["interaction_pct"][q], 1e-6) for r in rows], 0.25,
               label=f"{q:g} frame{'s' if q != 1 else ''} of delay")
     a.axhline(100 * x15.INTERACTION_LIMIT, color="k", ls="--", lw=1, label="limit 2 %")
     a.set_yscale("log")
@@ -202,7 +241,8 @@ def png(res: dict, path: Path) -> Path:
     a.legend(fontsize=8)
     for a in ax.ravel():
         a.set_xticks(x, names, fontsize=8)
-    fig.suptitle("X-15 lateral decoupling: the thesis's design, today's and the robust one")
+    fig.suptitle("X-15 lateral decoupling: the thesis's design, today's, the delay-model one and the "
+                 "robust one")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
