@@ -457,7 +457,8 @@ def rrd_framing_problem(path: str | Path) -> str | None:
             if off == size:
                 return None
             if size - off < 16:
-                return f"message {k} at byte {off}: its header is cut off ({size - off} of 16 bytes)"
+                return (f"message {k} at byte {off}: its header is cut off ({size - off} of 16 bytes): "
+                        "truncated")
             kind, length = struct.unpack_from("<QQ", data, off)
             if kind not in _RRD_KINDS:
                 return f"message {k} at byte {off}: unknown kind {kind} (damaged)"

@@ -50,8 +50,15 @@ def test_a_whole_file_has_no_framing_problem_and_names_its_writer(good):
 def test_a_truncated_file_is_named_truncated(good, tmp_path):
     data = good.read_bytes()
     bad = tmp_path / "cut.rrd"
+    # the second message's 16-byte header starts after the 12-byte stream header and the first
+    # message (its length is the header's second little-endian u64): cut inside that header,
+    # inside that message's body, and at half the file
+    first_len = int.from_bytes(data[20:28], "little")
+    second = 12 + 16 + first_len
+    for cut in (second + 5, second + 16 + 1, len(data) // 2):
+        bad.write_bytes(data[:cut])
+        assert "truncated" in rrd_framing_problem(bad), cut
     bad.write_bytes(data[: len(data) // 2])
-    assert "truncated" in rrd_framing_problem(bad)
     with pytest.raises(RecordingError,
                        match=r"cut\.rrd: damaged: a Rerun recording, but message \d+ at byte \d+.*truncated"):
         open_recordings(bad)
