@@ -162,14 +162,17 @@ if progress_wanted():
 
 
 _TYPED: dict = {}
+#: the array flags numba's array type depends on: C and F contiguity, aligned, writeable (NumPy's
+#: NPY_ARRAY_* bits, read in one ``flags.num``: ``dtype.str`` and four flag reads formatted a string
+#: and built a flags object per array, a tenth of a trim's instructions)
+_LAYOUT_FLAGS = 0x1 | 0x2 | 0x100 | 0x400
 
 
 def _type_key(a):
     """What numba's type of an argument depends on, cheaply: arrays by dtype, dimensions and
-    flags, tuples by their class and items, anything else by its Python type."""
+    layout flags, tuples by their class and items, anything else by its Python type."""
     if isinstance(a, np.ndarray):
-        f = a.flags
-        return (a.dtype.str, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+        return (a.dtype, a.ndim, a.flags.num & _LAYOUT_FLAGS)
     if isinstance(a, tuple):
         return (type(a), tuple(_type_key(v) for v in a))
     return type(a)

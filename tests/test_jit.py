@@ -126,3 +126,26 @@ def test_the_cache_key_covers_modules_whose_numbers_the_kernels_compile_in(tmp_p
     for name in ("core/signals.py", "core/units.py"):
         text = (Path(flightsim.__file__).parent / name).read_text(encoding="utf-8")
         assert "\n# compiled into the kernels\n" in text, name
+
+
+def test_typed_keys_arrays_exactly_as_numba_types_them():
+    # the reference is numba.typeof: two arrays share a typed() key only when numba gives them one
+    # type (dtype, dimensions, C/F/any layout, read-only); a view shares its owner's key
+    import itertools
+
+    import numpy as np
+    from flightsim.jit import _type_key, numba
+
+    base = np.zeros((4, 6))
+    ro = base.copy()
+    ro.flags.writeable = False
+    unaligned = np.ndarray((6,), dtype=np.float64, buffer=np.zeros(49, np.uint8).data, offset=1)
+    arrays = [base, base[1], base[:, 1:3], base.T, base[:2], base.view(), ro, unaligned,
+              np.zeros(6, dtype=np.complex128), np.zeros(6, dtype=np.int64),
+              np.zeros((2, 3, 4)), np.asfortranarray(np.zeros((3, 5)))]
+    for a, b in itertools.combinations(arrays, 2):
+        if _type_key(a) == _type_key(b):
+            assert numba.typeof(a) == numba.typeof(b)
+        if numba.typeof(a) != numba.typeof(b):
+            assert _type_key(a) != _type_key(b)
+    assert _type_key(base) == _type_key(base.view()) == _type_key(np.ones((4, 6)))
