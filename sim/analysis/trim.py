@@ -60,7 +60,7 @@ ft/s^2, which is where the polish stops (1e-15 on the flat Earth, whose origin i
 
 The solver is a damped Gauss-Newton iteration whose Jacobian is exact: every
 unknown gets its own complex-step column (step ``1e-30 j``), each evaluated by the
-one compiled dynamics function (:func:`evaluate_columns`). Controls are kept
+one compiled dynamics function (:mod:`flightsim.analysis.columns`). Controls are kept
 inside their limits; a condition that needs a control beyond a limit, has no
 solution, or has a singular Jacobian raises :class:`TrimError` with the residual and the limiting control.
 Actuator, engine and sensor states are put in equilibrium
@@ -73,24 +73,16 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from flightsim.analysis.columns import H_STEP, evaluate_columns, internal_states, ned_frame_rates, turn_rates
+from flightsim.analysis.flight_condition import FlightCondition
 from flightsim.core import dynamics as dyn
 from flightsim.core.aircraft import Aircraft
-from flightsim.core.atmosphere import RHO_SL_SLUG_FT3, atmosphere
-from flightsim.core.earth import ecef_position, navigation_rate_ned
 from flightsim.core.params import Params, build, evaluate
 from flightsim.core.state import (
-    body_velocity,
-    dcm_from_quaternion,
     make_state,
-    quaternion_ecef_to_ned,
-    quaternion_from_euler,
-    quaternion_multiply,
 )
-from flightsim.core.units import DEG, KT_TO_FT_S
-from flightsim.jit import typed
+from flightsim.core.units import DEG
 
-#: complex step: derivatives are ``imag(f(x + i h)) / h``, exact to round-off
-H_STEP = 1e-30
 #: the flight-mechanics coordinates of a full rigid-body state, in this order
 FLIGHT_COORDINATES = ("V", "alpha", "beta", "p", "q", "r", "phi", "theta", "psi", "north", "east",
                       "altitude")
@@ -119,102 +111,6 @@ class TrimError(ValueError):
         self.residual = dict(residual or {})
         self.limiting_control = limiting_control
         self.value = value
-
-
-@dataclass(frozen=True)
-class FlightCondition:
-    """What a trim is asked for. Give exactly one speed: true, equivalent or Mach.
-
-    Attributes
-    ----------
-    speed_ft_s : float or None
-        True airspeed, ft/s.
-    mach : float or None
-        Mach number.
-    eas_kt : float or None
-        Equivalent airspeed, kt.
-    altitude_ft : float
-        ft above sea level.
-    gamma_deg : float
-        Flight-path angle (Earth-relative), deg; negative descends.
-    bank_deg : float or None
-        Bank angle of a steady turn, deg (the turn rate follows).
-    turn_rate_deg_s : float or None
-        Turn rate (heading rate) of a steady turn, deg/s (the bank follows).
-    beta_deg : float
-        Sideslip, deg (0: coordinated).
-    load_factor : float or None
-        Normal load factor ``nz`` of a symmetric pull-up (1 is unaccelerated).
-    latitude_deg, longitude_deg : float or None
-        Geodetic position of a trim on a planet, deg (default 0, 0); refused on the flat Earth.
-        The latitude must be inside (-90, 90): local north has no direction at the poles.
-    heading_deg : float
-        True heading (psi, from north), deg. On the flat Earth it only turns the state.
-    """
-
-    speed_ft_s: float | None = None
-    mach: float | None = None
-    eas_kt: float | None = None
-    altitude_ft: float = 0.0
-    gamma_deg: float = 0.0
-    bank_deg: float | None = None
-    turn_rate_deg_s: float | None = None
-    beta_deg: float = 0.0
-    load_factor: float | None = None
-    latitude_deg: float | None = None
-    longitude_deg: float | None = None
-    heading_deg: float = 0.0
-
-    def __post_init__(self):
-        speeds = [k for k in ("speed_ft_s", "mach", "eas_kt") if getattr(self, k) is not None]
-        if len(speeds) != 1:
-            raise ValueError(f"flight condition: give exactly one of speed_ft_s, mach, eas_kt; got "
-                             f"{speeds or 'none'}")
-        for k in ("speed_ft_s", "mach", "eas_kt", "altitude_ft", "gamma_deg", "bank_deg",
-                  "turn_rate_deg_s", "beta_deg", "load_factor", "latitude_deg", "longitude_deg",
-                  "heading_deg"):
-            v = getattr(self, k)
-            if v is not None and not math.isfinite(v):
-                raise ValueError(f"flight condition: {k} must be finite, got {v}")
-        if getattr(self, speeds[0]) <= 0:
-            raise ValueError(f"flight condition: {speeds[0]} must be positive, got "
-                             f"{getattr(self, speeds[0])}")
-        if self.bank_deg is not None and self.turn_rate_deg_s is not None:
-            raise ValueError("flight condition: give bank_deg or turn_rate_deg_s, not both "
-                             "(one follows from the other)")
-        if self.bank_deg is not None and not abs(self.bank_deg) < 90.0:
-            raise ValueError(f"flight condition: bank_deg must be within (-90, 90), got {self.bank_deg}")
-        if not abs(self.gamma_deg) < 90.0:
-            raise ValueError(f"flight condition: gamma_deg must be within (-90, 90), got {self.gamma_deg}")
-        if not abs(self.beta_deg) < 90.0:
-            raise ValueError(f"flight condition: beta_deg must be within (-90, 90), got {self.beta_deg}")
-        if self.latitude_deg is not None and not abs(self.latitude_deg) < 90.0:
-            raise ValueError(f"flight condition: latitude_deg must be within (-90, 90) (local north "
-                             f"has no direction at the poles), got {self.latitude_deg}")
-        if self.longitude_deg is not None and not abs(self.longitude_deg) <= 360.0:
-            raise ValueError(f"flight condition: longitude_deg must be within [-360, 360], got "
-                             f"{self.longitude_deg}")
-        if self.load_factor is not None and self.turning:
-            raise ValueError("flight condition: load_factor is for a symmetric pull-up; in a turn "
-                             "the load factor follows from the bank")
-
-    @property
-    def turning(self) -> bool:
-        """True for a turn (a bank or a non-zero turn rate is given)."""
-        return self.bank_deg is not None or bool(self.turn_rate_deg_s)
-
-    def true_airspeed(self) -> float:
-        """True airspeed, ft/s, at the condition's altitude (US76)."""
-        if self.speed_ft_s is not None:
-            return float(self.speed_ft_s)
-        atm = atmosphere(self.altitude_ft)
-        if self.mach is not None:
-            return float(self.mach * atm.a_ft_s)
-        return float(self.eas_kt * KT_TO_FT_S * math.sqrt(RHO_SL_SLUG_FT3 / atm.rho_slug_ft3))
-
-    def to_dict(self) -> dict:
-        """The condition as given (None where not given)."""
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
 @dataclass
@@ -315,135 +211,6 @@ class TrimPoint:
             "fixed": dict(self.fixed),
             "iterations": self.iterations,
         }
-
-
-# ----------------------------------------------------------------------------- many columns
-def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(XD, Y)`` of the one dynamics function for each row of ``X`` (states) and ``U`` (inputs).
-
-    Used for complex-step Jacobians (one row per perturbed variable). The compiled
-    kernel :func:`flightsim.core.dynamics.evaluate` is called directly on preallocated
-    rows, through its entry point for these argument types (:func:`flightsim.jit.typed`).
-    It is deliberately not wrapped in a compiled loop: that loop would compile the whole
-    kernel once more.
-    """
-    dtype = np.result_type(X, U, np.float64)
-    X = np.ascontiguousarray(X, dtype=dtype)
-    U = np.ascontiguousarray(U, dtype=dtype)
-    n = X.shape[0]
-    XD = np.zeros((n, params.nx), dtype=dtype)
-    Y = np.zeros((n, params.ny), dtype=dtype)
-    CW = np.zeros((n, params.scratch_size), dtype=dtype)
-    if n == 0:
-        return XD, Y
-    model = params.arrays
-    kernel = typed(dyn.evaluate, 0.0, X[0], U[0], model, XD[0], Y[0], CW[0])
-    for k in range(n):
-        kernel(0.0, X[k], U[k], model, XD[k], Y[k], CW[k])
-    return XD, Y
-
-
-# ----------------------------------------------------------------------------- coordinate map
-def internal_states(params: Params, c: dict, base: np.ndarray, U: np.ndarray,
-                    aux: dict | None = None) -> np.ndarray:
-    """Internal states from flight-mechanics coordinates, one row per column (complex-safe).
-
-    Parameters
-    ----------
-    params : Params
-    c : dict of str to ndarray
-        Equal-length arrays: the velocity as ``V, alpha, beta`` (air-relative) or
-        ``u, v, w`` (body, Earth-relative), body rates ``p, q, r``, Euler angles
-        ``phi, theta, psi`` and ``north, east, altitude`` (on a planet ``latitude,
-        longitude, altitude``, geodetic, with the Euler angles relative to local NED and
-        the rates those of the state: relative to inertial space).
-    base : ndarray
-        A full state whose auxiliary (actuator, engine, sensor) entries fill any
-        not set otherwise.
-    U : ndarray
-        Inputs, one row per column. Actuator and engine states not given in ``aux``
-        are put at equilibrium with them (positions = commands, engine = throttle).
-    aux : dict of int to ndarray, optional
-        Values of auxiliary states by state index.
-
-    Returns
-    -------
-    ndarray
-        ``(ncol, params.nx)``. The same map as :func:`flightsim.core.state.make_state`
-        (it uses its building blocks), vectorized over columns.
-    """
-    phi, theta, psi = c["phi"], c["theta"], c["psi"]
-    n = np.broadcast(phi, theta, psi, c["p"]).shape[0]
-    dtype = np.result_type(*[np.asarray(v) for v in c.values()], U, np.float64)
-    X = np.empty((n, params.nx), dtype=dtype)
-    X[:] = base
-    qv = quaternion_from_euler(phi, theta, psi)
-    if "V" in c:
-        vel = body_velocity(c["V"], c["alpha"], c["beta"])
-        wind = np.asarray(params.env.wind_ned_ft_s, dtype=float)
-        if np.any(wind):
-            cbn = dcm_from_quaternion(qv)
-            vel = vel + np.einsum("ijk,j->ik", cbn, wind)
-    else:
-        vel = np.array([c["u"], c["v"], c["w"]])
-    planet = params.env.planet_model
-    if planet is None:
-        X[:, dyn.X_POS] = c["north"]
-        X[:, dyn.X_POS + 1] = c["east"]
-        X[:, dyn.X_POS + 2] = -c["altitude"]
-        X[:, dyn.X_QUAT:dyn.X_QUAT + 4] = qv.T
-    else:
-        lat, lon = c["latitude"], c["longitude"]
-        X[:, dyn.X_POS:dyn.X_POS + 3] = ecef_position(lat, lon, c["altitude"], planet).T
-        X[:, dyn.X_QUAT:dyn.X_QUAT + 4] = quaternion_multiply(quaternion_ecef_to_ned(lat, lon), qv).T
-    X[:, dyn.X_VEL:dyn.X_VEL + 3] = vel.T
-    X[:, dyn.X_RATE] = c["p"]
-    X[:, dyn.X_RATE + 1] = c["q"]
-    X[:, dyn.X_RATE + 2] = c["r"]
-    act, eng = params.arrays.act, params.arrays.eng
-    aux = aux or {}
-    for i in range(params.nu):
-        if act[i, dyn.A_TYPE] > 0:
-            si = int(act[i, dyn.A_STATE])
-            if si not in aux:
-                X[:, si] = U[:, i]
-                if act[i, dyn.A_TYPE] == 2:
-                    X[:, si + 1] = 0.0
-    for e in range(eng.shape[0]):
-        if eng[e, dyn.E_TAU] > 0:
-            si = int(eng[e, dyn.E_STATE])
-            if si not in aux:
-                X[:, si] = U[:, int(eng[e, dyn.E_CTRL])]
-    for si, v in aux.items():
-        X[:, si] = v
-    return X
-
-
-def turn_rates(omega, phi, theta):
-    """Body rates (p, q, r) of a steady turn at heading rate ``omega`` (complex-safe)."""
-    return (-omega * np.sin(theta), omega * np.sin(phi) * np.cos(theta),
-            omega * np.cos(phi) * np.cos(theta))
-
-
-def ned_frame_rates(params: Params, c: dict):
-    """Body rates (p, q, r) of the rotation of local NED relative to inertial space on a planet.
-
-    ``C_bn (omega_ie + omega_en)`` at the coordinates ``c`` (arrays: ``V, alpha, beta, phi,
-    theta, psi, latitude, altitude``), with the Earth-relative NED velocity that the airspeed,
-    the attitude and the wind make (complex-safe). Zero on the flat Earth.
-    """
-    planet = params.env.planet_model
-    if planet is None:
-        z = 0.0 * c["theta"]
-        return z, z, z
-    cbn = dcm_from_quaternion(quaternion_from_euler(c["phi"], c["theta"], c["psi"]))
-    vb = body_velocity(c["V"], c["alpha"], c["beta"])
-    v_n = np.einsum("jik,jk->ik", cbn, vb)
-    wind = np.asarray(params.env.wind_ned_ft_s, dtype=float)
-    v_n = v_n + wind[:, None]
-    w_n = navigation_rate_ned(v_n, c["latitude"], c["altitude"], planet)
-    w_b = np.einsum("ijk,jk->ik", cbn, w_n)
-    return w_b[0], w_b[1], w_b[2]
 
 
 # ----------------------------------------------------------------------------- the solver
