@@ -365,7 +365,7 @@ def test_kernel_scratch_holds_the_program_or_the_forces_are_nan(tp):
     assert dyn.N_COEF_SCRATCH < p.scratch_size <= dyn.N_SCRATCH
     assert build(load_aircraft("f86")).scratch_size == dyn.N_COEF_SCRATCH
     xd, y = np.zeros(p.nx), np.zeros(p.ny)
-    dyn.evaluate(0.0, tp.state, tp.u, p.arrays, xd, y, np.zeros(p.scratch_size))
+    dyn.evaluate(0.0, tp.state, tp.u, p.arrays, xd, y, np.zeros(p.scratch_size), 1.0)
     assert np.max(np.abs(xd[dyn.X_VEL:dyn.X_VEL + 3])) < 1e-10
-    dyn.evaluate(0.0, tp.state, tp.u, p.arrays, xd, y, np.zeros(p.scratch_size - 1))
+    dyn.evaluate(0.0, tp.state, tp.u, p.arrays, xd, y, np.zeros(p.scratch_size - 1), 1.0)
     assert np.all(np.isnan(xd[dyn.X_VEL:dyn.X_VEL + 3]))

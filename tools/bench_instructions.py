@@ -77,7 +77,10 @@ def _modules():
     """The modules of the tree this interpreter imports, through :data:`LAYOUTS`."""
     layout = "layered" if importlib.util.find_spec("flightsim.core") else "flat"
     mods = {k: importlib.import_module(v) for k, v in LAYOUTS[layout].items()}
-    mods["base"] = importlib.import_module("flightsim.autopilots.base")
+    # LinearAutopilot: autopilots.base in the old tree, its own module since the split of base
+    new = "flightsim.autopilots.linear_autopilot"
+    mods["base"] = importlib.import_module(new if importlib.util.find_spec(new)
+                                           else "flightsim.autopilots.base")
     mods["lqi"] = importlib.import_module("flightsim.autopilots.lqi")
     return layout, mods
 

@@ -45,9 +45,9 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
     if n == 0:
         return XD, Y
     model = params.arrays
-    kernel = typed(dyn.evaluate, 0.0, X[0], U[0], model, XD[0], Y[0], CW[0])
+    kernel = typed(dyn.evaluate, 0.0, X[0], U[0], model, XD[0], Y[0], CW[0], 1.0)
     for k in range(n):
-        kernel(0.0, X[k], U[k], model, XD[k], Y[k], CW[k])
+        kernel(0.0, X[k], U[k], model, XD[k], Y[k], CW[k], 1.0)
     return XD, Y
 
 

@@ -208,7 +208,7 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
             stats[j, ST_SUMSQ] += d * d
             stats[j, ST_FINAL] = v
     if status == ST_COMPLETED:  # the last row: outputs at the final state (checked, as the runner does)
-        dyn.evaluate(n * dt, x, ua, model, xd_s, y_s, cwork)
+        dyn.evaluate(n * dt, x, ua, model, xd_s, y_s, cwork, 1.0)
         status = check(x, y_s, env)
         if log:
             for i in range(nx):

@@ -75,7 +75,7 @@ class Scratch(NamedTuple):
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def measure(t, x, u, model, xdot, y, cw, sensing, noise, m):
     """Measurements m = signal(x, u) - trim + noise; signal index into [y, x, p_s, r_s]."""
-    dyn.evaluate(t, x, u, model, xdot, y, cw)
+    dyn.evaluate(t, x, u, model, xdot, y, cw, 1.0)
     ny = y.shape[0]
     nx = x.shape[0]
     midx = sensing.idx
@@ -217,7 +217,7 @@ def _final_row(t, n, model, rec, work):
         E[n, i] = E[n - 1, i]
     for i in range(M.shape[1]):
         M[n, i] = M[n - 1, i]
-    dyn.evaluate(t, X[n], U[n], model, work[0], Y[n], work[6])
+    dyn.evaluate(t, X[n], U[n], model, work[0], Y[n], work[6], 1.0)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)

@@ -100,6 +100,7 @@ P_WIND_GRAD = sg.P["wind_grad"]  # 3
 P_HAS_SHEAR = sg.P["has_shear"]
 P_VMIN_HAT = sg.P["vmin_hat"]
 P_FEXT = sg.P["f_ext"]  # 6
+P_NEED_ANGLES = sg.P["need_angles"]
 P_SIZE = sg.P["size"]
 
 # rigid-body state (sg.RIGID_STATES; the same slots on a planet)
@@ -220,7 +221,7 @@ class Model(NamedTuple):
 # _nrt=False: the kernel allocates nothing, and without the runtime numba emits no atomic
 # reference counting of its array arguments.
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def evaluate(t, x, u, model, xdot, y, cw):
+def evaluate(t, x, u, model, xdot, y, cw, full):
     """Evaluate state derivatives ``xdot`` and outputs ``y`` at (t, x, u).
 
     Parameters
@@ -238,6 +239,12 @@ def evaluate(t, x, u, model, xdot, y, cw):
     cw : ndarray
         Scratch of :data:`N_SCRATCH` entries (or :data:`N_COEF_SCRATCH` plus the program's
         registers), same dtype as x.
+    full : float
+        1.0: every output. 0.0 (the inner stages of an RK4 step, whose outputs nobody reads):
+        the outputs that no derivative needs are skipped (attitude angles, unless a sensor reads
+        one; latitude, longitude, ground velocity, local gravity, temperature, pressure and the
+        Earth-relative rates). A float, not a bool: numba makes a bool constant a literal type
+        and compiles the kernel once per literal; a float gives one specialization per state type.
     """
     pf, terms, tabi, tabf, act, eng, sen, prg = model
     nc = act.shape[0]
@@ -608,28 +615,28 @@ def evaluate(t, x, u, model, xdot, y, cw):
             cmd = y[NY_BASE + int(eng[e, E_CTRL])]
             xdot[si] = (cmd - x[si]) / eng[e, E_TAU]
 
-    # --- remaining outputs
-    # every output at every call: one compiled specialization per state type (float64 for
-    # flight and trim, complex128 for the complex-step Jacobian), where a flag for the inner RK
-    # stages made numba compile three more (a minute each on a first run) to save a few atan2s
-    y[Y_PHI] = _atan2(n23, n33)
-    y[Y_THETA] = -asin_clamped(n13)
-    y[Y_PSI] = _atan2(n12, n11)
-    vg2h = vn * vn + ve * ve
-    y[Y_GAMMA] = _atan2(-vd, np.sqrt(vg2h))
-    y[Y_VG] = np.sqrt(vg2h + vd * vd)
-    y[Y_CHI] = _atan2(ve, vn)
-    y[Y_LAT] = _atan2(slat, clat)
-    y[Y_LON] = _atan2(slon, clon)
-    y[Y_VN] = vn
-    y[Y_VE] = ve
-    y[Y_VD] = vd
-    y[Y_GLOC] = gmag
-    y[Y_TEMP] = temp
-    y[Y_PRES] = pres
-    y[Y_PE] = pk
-    y[Y_QE] = qk
-    y[Y_RE] = rk
+    # --- remaining outputs; in an inner RK stage (full == 0) only what a derivative reads: these
+    # atan2s are a tenth of a closed-loop step's instructions (tools/bench_instructions.py)
+    if full != 0.0 or pf[P_NEED_ANGLES] != 0.0:
+        y[Y_PHI] = _atan2(n23, n33)
+        y[Y_THETA] = -asin_clamped(n13)
+        y[Y_PSI] = _atan2(n12, n11)
+        vg2h = vn * vn + ve * ve
+        y[Y_GAMMA] = _atan2(-vd, np.sqrt(vg2h))
+        y[Y_VG] = np.sqrt(vg2h + vd * vd)
+        y[Y_CHI] = _atan2(ve, vn)
+    if full != 0.0:
+        y[Y_LAT] = _atan2(slat, clat)
+        y[Y_LON] = _atan2(slon, clon)
+        y[Y_VN] = vn
+        y[Y_VE] = ve
+        y[Y_VD] = vd
+        y[Y_GLOC] = gmag
+        y[Y_TEMP] = temp
+        y[Y_PRES] = pres
+        y[Y_PE] = pk
+        y[Y_QE] = qk
+        y[Y_RE] = rk
     y[Y_ADOT] = adot
     y[Y_BDOT] = bdot
     y[Y_AX] = fx / mass

@@ -117,13 +117,13 @@ def rk4_step(t, x, u, dt, model, y, work):
     xt = work[4, :nx]
     ys = work[5, : y.shape[0]]
     cw = work[6]
-    dyn.evaluate(t, x, u, model, k1, y, cw)
+    dyn.evaluate(t, x, u, model, k1, y, cw, 1.0)
     rk4_stage(x, k1, 0.5 * dt, xt)
-    dyn.evaluate(t + 0.5 * dt, xt, u, model, k2, ys, cw)
+    dyn.evaluate(t + 0.5 * dt, xt, u, model, k2, ys, cw, 0.0)
     rk4_stage(x, k2, 0.5 * dt, xt)
-    dyn.evaluate(t + 0.5 * dt, xt, u, model, k3, ys, cw)
+    dyn.evaluate(t + 0.5 * dt, xt, u, model, k3, ys, cw, 0.0)
     rk4_stage(x, k3, dt, xt)
-    dyn.evaluate(t + dt, xt, u, model, k4, ys, cw)
+    dyn.evaluate(t + dt, xt, u, model, k4, ys, cw, 0.0)
     rk4_finish(x, k1, k2, k3, k4, dt)
 
 
@@ -140,7 +140,7 @@ def _rk4_loop(t0, U, dt, model, env, X, Y, work):
         st = check(X[k], Y[k], env)
         if st != ST_COMPLETED:
             return k + 1, st
-    dyn.evaluate(t0 + n * dt, X[n], U[n - 1], model, work[0], Y[n], work[6])
+    dyn.evaluate(t0 + n * dt, X[n], U[n - 1], model, work[0], Y[n], work[6], 1.0)
     return n + 1, check(X[n], Y[n], env)
 
 

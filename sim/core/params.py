@@ -377,6 +377,8 @@ def build(aircraft: Aircraft, env: Environment | None = None, *,
     pf[dyn.P_WIND_GRAD:dyn.P_WIND_GRAD + 3] = env.wind_shear_ned_1_s
     pf[dyn.P_HAS_SHEAR] = float(any(c != 0.0 for c in env.wind_shear_ned_1_s))
     pf[dyn.P_VMIN_HAT] = rate_airspeed_floor_ft_s
+    pf[dyn.P_NEED_ANGLES] = float(any(se.signal in ("phi", "theta", "psi", "gamma")
+                                      for se in ac.sensors.values()))
     if planet is None:
         pf[dyn.P_PLANET] = 0.0
     else:
@@ -416,6 +418,6 @@ def evaluate(t: float, x: np.ndarray, u: np.ndarray, params: Params) -> tuple[np
     y = np.zeros(params.ny, dtype=dtype)
     cw = np.zeros(params.scratch_size, dtype=dtype)
     t = float(t)
-    typed(dyn.evaluate, t, x, u, params.arrays, xdot, y, cw)(t, x, u, params.arrays, xdot, y, cw)
+    typed(dyn.evaluate, t, x, u, params.arrays, xdot, y, cw, 1.0)(t, x, u, params.arrays, xdot, y, cw, 1.0)
     return xdot, y
 

@@ -71,6 +71,8 @@ PARAMETERS = (
     ("has_shear", 1, "1 when the wind gradient is not zero"),
     ("vmin_hat", 1, "airspeed floor (ft/s) of the rate normalisations p_hat, q_hat, r_hat"),
     ("f_ext", 6, "external force (lbf) and moment about the CG (ft lbf), body axes"),
+    ("need_angles", 1, "1 when a sensor reads phi, theta, psi or gamma (the inner RK stages compute "
+                       "them then)"),
 )
 
 #: the thirteen rigid-body states on the flat Earth (NED position)

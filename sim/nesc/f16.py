@@ -239,10 +239,10 @@ def trim_f16(model: F16Model, params: Params, ic: InitialCondition,
         model.trim = (thr, stk)
         x = _f16_initial_state(params, ic, theta)
         pf[dyn.P_FEXT:dyn.P_FEXT + 6] = 0.0
-        dyn.evaluate(0.0, x, np.zeros(params.nu), packed, xd, y, cw)
+        dyn.evaluate(0.0, x, np.zeros(params.nu), packed, xd, y, cw, 1.0)
         u, fm, _, rec = model(0.0, y, aux)
         pf[dyn.P_FEXT:dyn.P_FEXT + 6] = fm
-        dyn.evaluate(0.0, x, u, packed, xd, y, cw)
+        dyn.evaluate(0.0, x, u, packed, xd, y, cw, 1.0)
         return x, rec
 
     def resid(v):

@@ -196,11 +196,11 @@ def fly_external(params: Params, x0: np.ndarray, model: ExternalForceModel, dura
         """The stacked derivative (state, then the model's extra states) into ``sd``."""
         x, z = s[:nx], s[nx:]
         pf[fe] = 0.0
-        dyn.evaluate(t, x, u0, packed, xd, y, cw)
+        dyn.evaluate(t, x, u0, packed, xd, y, cw, 1.0)
         u, fm, zd, rec = model(t, y, z)
         pf[fe] = fm
         u = np.asarray(u, dtype=float)
-        dyn.evaluate(t, x, u, packed, xd, y, cw)
+        dyn.evaluate(t, x, u, packed, xd, y, cw, 1.0)
         sd[:nx] = xd
         sd[nx:] = zd
         return y.copy(), u, rec
