@@ -15,8 +15,9 @@
   same run (tools/bench_closed_loop.py's ``jsbsim_rate``, the LQI law of that benchmark).
 * ``scaling_2_workers``: samples per second of ``flightsim.campaign.engine.run`` on a local
   cluster of 2 worker processes over 1 (cluster start-up excluded).
-* ``seconds_for_10000_flights_of_30s``: 10,000 flights of 30 s (5,000 samples of two legs) at the
-  measured 2-worker rate (extrapolated, not flown).
+* ``seconds_for_10000_flights_of_30s``: 10,000 flights of 30 s (10,000 / legs per sample samples:
+  the no-command baseline leg and the two steps) at the measured 2-worker rate (extrapolated, not
+  flown).
 
 Targets (issue 18): >= 2,000,000 steps/s per core, ratio >= 50, scaling >= 1.8, 10,000 flights
 within 60 s on this 2-core machine.
@@ -108,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
         "ratio": per_core / js if js else None,
         "samples_per_s_1_worker": rates[1], "samples_per_s_2_workers": rates[2],
         "scaling_2_workers": rates[2] / rates[1],
-        "seconds_for_10000_flights_of_30s": 5000 / rates[2],
+        "legs_per_sample": len(prep.legs),
+        "seconds_for_10000_flights_of_30s": 10000 / len(prep.legs) / rates[2],
         "targets": {"steps_per_s_per_core": 2e6, "ratio": 50, "scaling_2_workers": 1.8,
                     "seconds_for_10000_flights_of_30s": 60},
     }
@@ -116,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(res, indent=2))
         return 0
     print(f"x15-lateral-decoupling campaign, dt {prep.dt:g} s, {res['rate_hz']:g} Hz, "
-          f"{steps} steps per sample (two 30 s flights)")
+          f"{steps} steps per sample ({len(prep.legs)} flights of 30 s)")
     print(f"  one process, whole samples   {per_core:12,.0f} steps/s per core (target 2,000,000)")
     print(f"  the compiled flights alone   {kernel_rate:12,.0f} steps/s")
     print(f"  delays in whole frames       {whole_frame:12,.0f} steps/s per core "
