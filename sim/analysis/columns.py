@@ -17,7 +17,6 @@ from flightsim.core.state import (
     quaternion_from_euler,
     quaternion_multiply,
 )
-from flightsim.jit import typed
 
 __all__ = ["H_STEP", "evaluate_columns", "internal_states", "ned_frame_rates", "turn_rates"]
 
@@ -31,7 +30,7 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
 
     Used for complex-step Jacobians (one row per perturbed variable). The compiled
     kernel :func:`flightsim.core.dynamics.evaluate` is called directly on preallocated
-    rows, through its entry point for these argument types (:func:`flightsim.jit.typed`).
+    rows, through the model's entry point for this dtype (:meth:`Params.evaluate_kernel`).
     It is deliberately not wrapped in a compiled loop: that loop would compile the whole
     kernel once more.
     """
@@ -45,7 +44,7 @@ def evaluate_columns(params: Params, X: np.ndarray, U: np.ndarray) -> tuple[np.n
     if n == 0:
         return XD, Y
     model = params.arrays
-    kernel = typed(dyn.evaluate, 0.0, X[0], U[0], model, XD[0], Y[0], CW[0], 1.0)
+    kernel = params.evaluate_kernel(dtype)
     for k in range(n):
         kernel(0.0, X[k], U[k], model, XD[k], Y[k], CW[k], 1.0)
     return XD, Y

@@ -124,11 +124,36 @@ class Params:
     state_indices: dict = field(init=False, repr=False)
     input_indices: dict = field(init=False, repr=False)
     output_indices: dict = field(init=False, repr=False)
+    _evaluate_kernels: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self):
         self.state_indices = {s.name: i for i, s in enumerate(self.states)}
         self.input_indices = {s.name: i for i, s in enumerate(self.inputs)}
         self.output_indices = {s.name: i for i, s in enumerate(self.outputs)}
+
+    def __getstate__(self):
+        """Pickled (to campaign workers) and deep-copied without the compiled entry points."""
+        state = self.__dict__.copy()
+        state["_evaluate_kernels"] = {}
+        return state
+
+    def evaluate_kernel(self, dtype):
+        """The compiled :func:`flightsim.core.dynamics.evaluate` of this model for states of
+        ``dtype`` (float64, or complex128 for complex-step derivatives), to call from Python with
+        C-contiguous 1-d ``x``, ``u``, ``xdot``, ``y`` and scratch of that dtype.
+
+        Kept per model: a trim calls it a few times, and looking the entry up by its argument
+        types (:func:`flightsim.jit.typed`, eight arrays in the model) was 6 % of a trim's
+        instructions (tools/bench_instructions.py).
+        """
+        dtype = np.dtype(dtype)
+        fn = self._evaluate_kernels.get(dtype)
+        if fn is None:
+            x = np.zeros(self.nx, dtype=dtype)
+            fn = self._evaluate_kernels[dtype] = typed(
+                dyn.evaluate, 0.0, x, np.zeros(self.nu, dtype=dtype), self.arrays, x.copy(),
+                np.zeros(self.ny, dtype=dtype), np.zeros(self.scratch_size, dtype=dtype), 1.0)
+        return fn
 
     @property
     def nx(self) -> int:
@@ -412,12 +437,11 @@ def evaluate(t: float, x: np.ndarray, u: np.ndarray, params: Params) -> tuple[np
     xdot, y : numpy.ndarray
     """
     dtype = np.result_type(x, u, np.float64)
-    x = np.asarray(x, dtype=dtype)
-    u = np.asarray(u, dtype=dtype)
+    x = np.ascontiguousarray(x, dtype=dtype)
+    u = np.ascontiguousarray(u, dtype=dtype)
     xdot = np.zeros(params.nx, dtype=dtype)
     y = np.zeros(params.ny, dtype=dtype)
     cw = np.zeros(params.scratch_size, dtype=dtype)
-    t = float(t)
-    typed(dyn.evaluate, t, x, u, params.arrays, xdot, y, cw, 1.0)(t, x, u, params.arrays, xdot, y, cw, 1.0)
+    params.evaluate_kernel(dtype)(float(t), x, u, params.arrays, xdot, y, cw, 1.0)
     return xdot, y
 
