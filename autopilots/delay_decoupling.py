@@ -151,17 +151,7 @@ class DelayDecoupling:
         diagonal, the design's transfer matrix) or without it (the controller on the bare plant)."""
         if delay:
             return self.design.closed_loop()
-        P = self.plant
-        K = self.controller()
-        m = self.G.shape[0]
-        A, B, C = (np.asarray(M, float) for M in (P.A, P.B, P.C))
-        Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (K.A, K.B, K.C, K.D))
-        Bv, Bx, Dv, Dx = Bc[:, :m], Bc[:, m:], Dc[:, :m], Dc[:, m:]
-        Acl = np.block([[A + B @ Dx, B @ Cc], [Bx, Ac]])
-        Bcl = np.vstack([B @ Dv, Bv])
-        Ccl = np.hstack([C, np.zeros((C.shape[0], m))])
-        return ct.ss(Acl, Bcl, Ccl, np.zeros((C.shape[0], m)),
-                     inputs=[f"{y}_cmd" for y in self.outputs], outputs=self.outputs)
+        return _close(self.plant, self.controller(), self.G.shape[0], self.outputs)
 
     def robustness(self, sigma: float = 0.0) -> mg.Robustness:
         """Disk and delay margins at the plant input (the bare plant: the delay model belongs to
@@ -172,10 +162,7 @@ class DelayDecoupling:
 
     def to_dict(self) -> dict:
         """Plain data: the modelled delay, gains and the design's poles."""
-        return {"tau_s": self.tau_s, "states": list(self.plant.state_labels),
-                "Fx": self.Fx.tolist(), "Fd": self.Fd.tolist(), "G": self.G.tolist(),
-                "closed_loop_poles": [[float(z.real), float(z.imag)]
-                                      for z in self.design.closed_loop_poles]}
+        return _law_dict(self)
 
 
 def design(plant: ct.StateSpace, poles: Mapping[str, Sequence[complex]], tau_s: float,
@@ -358,10 +345,7 @@ class IntegralDecoupling:
 
     def to_dict(self) -> dict:
         """Plain data: the modelled delay, gains and the design's poles."""
-        return {"tau_s": self.tau_s, "states": list(self.plant.state_labels),
-                "Fx": self.Fx.tolist(), "Fd": self.Fd.tolist(), "G": self.G.tolist(),
-                "closed_loop_poles": [[float(z.real), float(z.imag)]
-                                      for z in self.design.closed_loop_poles]}
+        return _law_dict(self)
 
 
 def design_integral(plant: ct.StateSpace, poles: Mapping[str, Sequence[complex]], tau_s: float,
@@ -411,6 +395,14 @@ def design_integral(plant: ct.StateSpace, poles: Mapping[str, Sequence[complex]]
             raise fw.DecouplingInputError(f"command_filter_s: expected positive time constants in "
                                           f"s, got {dict(command_filter_s)}")
     return IntegralDecoupling(P, float(tau_s), d, filt)
+
+
+def _law_dict(law) -> dict:
+    """Plain data of a :class:`DelayDecoupling` or :class:`IntegralDecoupling`."""
+    return {"tau_s": law.tau_s, "states": list(law.plant.state_labels),
+            "Fx": law.Fx.tolist(), "Fd": law.Fd.tolist(), "G": law.G.tolist(),
+            "closed_loop_poles": [[float(z.real), float(z.imag)]
+                                  for z in law.design.closed_loop_poles]}
 
 
 def _close(P: ct.StateSpace, K: ct.StateSpace, m: int, outputs: list[str]) -> ct.StateSpace:
