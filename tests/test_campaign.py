@@ -101,6 +101,58 @@ def test_refly_alone_gives_the_same_bits_and_logging_changes_nothing(case, prep)
     assert a == b
 
 
+def _noise(scale: float) -> str:
+    """Sensor noise on the three measurements the X-15 file makes noisy, ``scale`` times its sigmas."""
+    return "".join(f'[[dispersion]]\ntarget = "sensor.{m}.noise_std"\ndistribution = "constant"\n'
+                   f'value = {scale * v}\nunit = "{u}"\nassumed = "test"\n'
+                   for m, v, u in (("beta", 0.01, "deg"), ("p", 0.02, "deg/s"), ("r", 0.02, "deg/s")))
+
+
+def test_every_leg_flies_the_same_noise_so_the_baseline_cancels_it(tmp_path, case, prep):
+    """Common random numbers: every leg of a sample flies the same sensor noise, so the step legs
+    measured against the no-command leg show the law's response to its command, not the
+    difference of two noise realisations. With five times the default file's noise, the
+    interactions stay within 0.01 points of the noiseless sample's (superposition: the loop is
+    linear about the trim); the noise alone, seen on the no-command leg, is far larger."""
+    prep_noise = sp.prepare(case)
+    clean, _ = sp.fly_sample(prep, _disp(tmp_path, case), 0, 0)
+    d = _disp(tmp_path, case, _noise(5.0), "noise.toml")
+    row, legs = sp.fly_sample(prep_noise, d, 0, 7, log=True)
+    nz = [r.log[3] for r in legs]
+    assert all(np.array_equal(nz[0], z) for z in nz[1:]) and np.std(nz[0][:, 0]) > 0
+    for m in ("phi_step.interaction", "beta_step.interaction"):
+        assert row[m] == pytest.approx(clean[m], abs=0.01), m
+    stats = sp.leg_stats(prep, legs)
+    # what the noise alone does to beta (rad), against the beta step's 1 deg: its peak in %
+    assert 100 * stats["no_command.beta.peak"] / DEG > 0.1
+
+
+def test_the_time_at_a_limit_is_the_runners_effector_usage(tmp_path, case, prep):
+    """The kernel's time at a limit (counted as it flies) is the sum over the effectors of
+    :func:`metrics.effector_usage`'s on the logged flight, on the sample's own limits: a rudder
+    rate limit cut to 0.1 % of the model's (0.04 deg/s) makes the beta step rate-limited for a while."""
+    d = _disp(tmp_path, case, '[[dispersion]]\ntarget = "actuator.rudder.rate_limit"\n'
+              'distribution = "constant"\nmode = "relative"\nvalue = -0.999\nassumed = "test"\n')
+    x = d.sample(0, 0)
+    si = sp.apply(prep, d, x)
+    legs = sp.fly_inputs(prep, si, 0, 0, log=True)
+    act = si.arrays.act
+    from flightsim.core import dynamics as dyn
+
+    seen = []
+    for r in legs[1:]:
+        X, Y, U, _ = r.log
+        t = prep.dt * np.arange(r.rows)
+        usage = 0.0
+        for e, ci in zip(case.autopilot.effectors, prep.eidx, strict=True):
+            rate = act[ci, dyn.A_RATE] if act[ci, dyn.A_TYPE] != 0 else math.inf
+            usage += mt.effector_usage(t, Y[:, dyn.NY_BASE + ci], U[:, ci], act[ci, dyn.A_MIN],
+                                       act[ci, dyn.A_MAX], rate, name=e).time_saturated_s
+        assert r.time_saturated == pytest.approx(usage, rel=1e-9, abs=1e-12), r.name
+        seen.append(usage)
+    assert max(seen) > 0.05  # s: the test sees the limit
+
+
 def _same_row(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(
         a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a)

@@ -2,16 +2,14 @@
 
 :func:`fly_chunk` draws and applies samples ``first .. last-1`` (:mod:`flightsim.campaign.sample`),
 stacks what they disperse into 2-D and 3-D arrays (one row per sample: the scalar parameter
-vector, the aero terms, actuators, engines, initial state, wind, delays, sensor lags; per leg
-the noise and gust tables), and flies every leg of every sample in one call of
-:func:`fly_batch`. That loop runs each (sample, leg) through
-:func:`flightsim.campaign.kernel.fly_leg` with logging off: the statistics (peaks, sums of
-squares, final values) are computed as it flies, nothing per step is kept, and a row is the
-same bits as its sample flown alone by :func:`flightsim.campaign.sample.fly_sample` (the same
+vector, the aero terms, actuators, engines, initial state, wind, delays, sensor lags, the noise
+and gust tables), and flies every leg of every sample in one call of :func:`fly_batch`. That
+loop runs each (sample, leg) through :func:`flightsim.campaign.kernel.fly_leg` with logging
+off: the statistics (peaks, sums of squares, final values, time at a limit; against the
+sample's no-command baseline leg, flown first, when the case has one) are computed as it
+flies, nothing per step is kept but the baseline's monitored series, and a row is the same
+bits as its sample flown alone by :func:`flightsim.campaign.sample.fly_sample` (the same
 kernel on the same inputs; ``tests/test_campaign.py`` checks it).
-
-A case whose legs are measured against a baseline flight (the F-86's descent) flies its samples
-one by one with logging instead (the statistics of a difference of two flights need both).
 
 What stays in Python per sample is what numba cannot reproduce bit for bit with NumPy's
 generators: drawing the parameters and the noise and gust tables from ``default_rng([S, k,
@@ -24,13 +22,14 @@ import time
 from typing import NamedTuple
 
 import numpy as np
-from flightsim.campaign import turbulence as tb
 from flightsim.campaign.kernel import N_STATS, Delays, Monitor, fly_leg
 from flightsim.campaign.sample import (
     LegResult,
     Prepared,
     apply,
-    fly_sample,
+    leg_order,
+    monitor,
+    random_inputs,
     sample_row,
     split_delay,
     stop_reason,
@@ -61,8 +60,10 @@ class Samples(NamedTuple):
 
 class Legs(NamedTuple):
     """Per leg ``l``: command table ``R``, monitored signals (padded to the longest leg,
-    ``nmon[l]`` used) and the step statistics start from; per leg and sample, the noise table
-    ``nz`` and gusts ``gust`` (``gn[s]`` rows: 0 for none)."""
+    ``nmon[l]`` used), the step statistics start from, and for each monitored signal its column
+    in the baseline's series ``bmap``; the order legs fly in (the baseline ``b`` first; -1: no
+    baseline); per sample the noise table ``nz`` and gusts ``gust`` (``gn[s]`` rows: 0 for
+    none), which every leg of the sample flies."""
 
     R: np.ndarray
     mon_idx: np.ndarray
@@ -71,51 +72,57 @@ class Legs(NamedTuple):
     mon_ref: np.ndarray
     nmon: np.ndarray
     k_from: np.ndarray
+    bmap: np.ndarray
+    order: np.ndarray
+    b: int
     nz: np.ndarray
     gust: np.ndarray
     gn: np.ndarray
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True)
-def fly_batch(dt, spf, n, ny, model, env, law, utrim, eidx, sensing, S, L, STATS, ROWS, STATUS):
+def fly_batch(dt, spf, n, ny, model, env, law, utrim, eidx, sensing, S, L, STATS, ROWS, STATUS, SAT):
     """Fly every leg ``l`` of every sample ``s`` (``ny`` outputs) of the nominal ``model`` with the
     samples' dispersions ``S`` (:class:`Samples`) and the legs ``L`` (:class:`Legs`):
-    ``STATS[l, s]``, ``ROWS[l, s]``, ``STATUS[l, s]`` as :func:`~flightsim.campaign.kernel.fly_leg`
-    returns them."""
+    ``STATS[l, s]``, ``ROWS[l, s]``, ``STATUS[l, s]``, ``SAT[l, s]`` as
+    :func:`~flightsim.campaign.kernel.fly_leg` returns them (NaN statistics for a leg measured
+    against a baseline that stopped early)."""
     ns = S.pf.shape[0]
-    nl = L.R.shape[0]
     X = np.zeros((1, S.x0.shape[1]))
     Y = np.zeros((1, ny))  # fly_leg sizes its outputs from Y
     U = np.zeros((1, utrim.shape[0]))
+    nb = L.nmon[L.b] if L.b >= 0 else 0
+    base = np.zeros((n, nb))
+    none = np.zeros((0, 0))
     for s in range(ns):
         delays = Delays(S.cw[s], S.cf[s], S.sw[s], S.sf[s])
-        for l in range(nl):  # noqa: E741 (the leg index, as in the docstring)
+        for l in L.order:  # noqa: E741 (the leg index, as in the docstring)
             m = L.nmon[l]
             # fly_leg writes the wind into pf: a copy per leg
             dispersed = Model(S.pf[s].copy(), S.terms[s], model.tabi, model.tabf, S.act[s], S.eng[s],
                               model.sen, model.prg)
-            monitor = Monitor(L.mon_idx[l, :m], L.mon_trim[l, :m], L.mon_wrap[l, :m], L.mon_ref[l, :, :m])
-            rows, status = fly_leg(dt, spf, n, dispersed, env, law, S.x0[s], utrim, eidx, sensing, L.R[l],
-                                   L.nz[l, s], L.gust[l, s, :L.gn[s]], S.wind[s], delays, S.lag[s],
-                                   monitor, L.k_from[l], STATS[l, s, :m], False, X, Y, U)
+            if L.b < 0:
+                against, keep = none, none
+            elif l == L.b:
+                against, keep = none, base
+            else:
+                against, keep = base, none
+            monitor = Monitor(L.mon_idx[l, :m], L.mon_trim[l, :m], L.mon_wrap[l, :m], L.mon_ref[l, :, :m],
+                              against, L.bmap[l, :m], keep)
+            rows, status, sat = fly_leg(dt, spf, n, dispersed, env, law, S.x0[s], utrim, eidx, sensing,
+                                        L.R[l], L.nz[s], L.gust[s, :L.gn[s]], S.wind[s], delays, S.lag[s],
+                                        monitor, L.k_from[l], STATS[l, s, :m], False, X, Y, U)
+            if L.b >= 0 and l != L.b and STATUS[L.b, s] != 0:
+                STATS[l, s, :m] = np.nan  # no baseline to measure against
             ROWS[l, s] = rows
             STATUS[l, s] = status
+            SAT[l, s] = sat
 
 
 def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
               timing: dict | None = None) -> list[dict]:
     """The rows of ``samples.parquet`` for samples ``first .. last-1`` (one :func:`fly_batch` call);
-    ``timing["kernel_s"]`` (when given) accumulates the seconds of that call.
-
-    A case measured against a baseline leg (:attr:`Prepared.baseline`) needs every leg's rows:
-    its samples are flown one by one with logging (:func:`~flightsim.campaign.sample.fly_sample`).
-    """
-    if prep.baseline is not None:
-        t0 = time.perf_counter()
-        rows = [fly_sample(prep, disp, seed, k)[0] for k in range(first, last)]
-        if timing is not None:
-            timing["kernel_s"] = timing.get("kernel_s", 0.0) + time.perf_counter() - t0
-        return rows
+    ``timing["kernel_s"]`` (when given) accumulates the seconds of that call."""
     ks = list(range(first, last))
     ns = len(ks)
     legs = prep.legs
@@ -135,9 +142,9 @@ def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
     SW = np.empty(ns, dtype=np.int64)
     SF = np.empty(ns)
     LAG = np.empty((ns, nm))
-    NZ = np.empty((nl, ns, n_frames, nm))
+    NZ = np.empty((ns, n_frames, nm))
     turb = disp.turbulence is not None
-    GUST = np.zeros((nl, ns, prep.n if turb else 0, 3))
+    GUST = np.zeros((ns, prep.n if turb else 0, 3))
     GN = np.zeros(ns, dtype=np.int64)
     for s, k in enumerate(ks):
         x = disp.sample(seed, k)
@@ -149,18 +156,15 @@ def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
         CW[s], CF[s] = split_delay(si.cdelay_steps)
         SW[s], SF[s] = split_delay(si.sdelay_frames)
         LAG[s] = si.lag_a
-        for li in range(nl):  # the random inputs in fly_inputs's order: noise, then gusts
-            rng = np.random.default_rng([int(seed), int(k), 1 + li])
-            NZ[li, s] = si.bias + si.noise_std * rng.standard_normal((n_frames, nm))
-            if turb and si.turbulence[1] > 0:
-                GN[s] = prep.n
-                GUST[li, s] = tb.gusts(si.turbulence[0], si.turbulence[1], si.turbulence[2], prep.V_trim,
-                                       prep.dt, prep.n, rng)
+        NZ[s], gust = random_inputs(prep, si, seed, k)
+        GN[s] = gust.shape[0]
+        GUST[s, :GN[s]] = gust
     nmon = max(len(leg.monitor) for leg in legs)
     MON_IDX = np.zeros((nl, nmon), dtype=np.int64)
     MON_TRIM = np.zeros((nl, nmon))
     MON_WRAP = np.zeros((nl, nmon), dtype=np.bool_)
     MON_REF = np.zeros((nl, prep.n + 1, nmon))
+    BMAP = np.zeros((nl, nmon), dtype=np.int64)
     NMON = np.array([len(leg.monitor) for leg in legs], dtype=np.int64)
     for li, leg in enumerate(legs):
         m = len(leg.monitor)
@@ -168,16 +172,21 @@ def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
         MON_TRIM[li, :m] = leg.mon_trim
         MON_WRAP[li, :m] = leg.mon_wrap
         MON_REF[li, :, :m] = leg.mon_ref
+        BMAP[li, :m] = monitor(prep, li, None).bmap
     R = np.stack([leg.R for leg in legs])
     K_FROM = np.array([leg.k_from for leg in legs], dtype=np.int64)
     STATS = np.zeros((nl, ns, nmon, N_STATS))
     ROWS = np.zeros((nl, ns), dtype=np.int64)
     STATUS = np.zeros((nl, ns), dtype=np.int64)
+    SAT = np.zeros((nl, ns))
     samples = Samples(PF, TERMS, ACT, ENG, X0, WIND, CW, CF, LAG, SW, SF)
-    tables = Legs(R, MON_IDX, MON_TRIM, MON_WRAP, MON_REF, NMON, K_FROM, NZ, GUST, GN)
+    b = -1 if prep.baseline is None else prep.baseline
+    tables = Legs(R, MON_IDX, MON_TRIM, MON_WRAP, MON_REF, NMON, K_FROM, BMAP,
+                  np.array(leg_order(prep), dtype=np.int64), b, NZ, GUST, GN)
     t0 = time.perf_counter()
-    fly_batch(prep.dt, prep.spf, prep.n, prep.case.params.ny, prep.arrays, prep.env, Law(*prep.law), prep.u0,
-              prep.eidx, Sensing(prep.midx, prep.mtrim, prep.mwrap), samples, tables, STATS, ROWS, STATUS)
+    fly_batch(prep.dt, prep.spf, prep.n, prep.case.params.ny, prep.arrays, prep.env, Law(*prep.law),
+              prep.u0, prep.eidx, Sensing(prep.midx, prep.mtrim, prep.mwrap), samples, tables, STATS, ROWS,
+              STATUS, SAT)
     if timing is not None:
         timing["kernel_s"] = timing.get("kernel_s", 0.0) + time.perf_counter() - t0
     out = []
@@ -186,6 +195,7 @@ def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
         for li, leg in enumerate(legs):
             rows, status = int(ROWS[li, s]), int(STATUS[li, s])
             results.append(LegResult(leg.name, rows, status, stop_reason(prep, rows, status, None),
-                                     STATS[li, s, :len(leg.monitor)].copy()))
+                                     STATS[li, s, :len(leg.monitor)].copy(), None,
+                                     None if b < 0 or li == b else float(SAT[li, s])))
         out.append(sample_row(prep, k, xs[s], results))
     return out

@@ -38,8 +38,9 @@ Targets (``target``):
 * ``turbulence.sigma`` (ft/s), ``turbulence.length`` (ft; relative or absolute).
 
 Sample ``k`` of seed ``S`` draws its parameters, in file order, from
-``numpy.random.default_rng([S, k, 0])`` and its flight's random inputs (noise, gusts) from
-``default_rng([S, k, 1 + leg])``: it depends on (S, k) alone, whatever the chunking.
+``numpy.random.default_rng([S, k, 0])`` and its flights' random inputs (noise, gusts) from
+``default_rng([S, k, 1])``, the same for every leg of the sample (common random numbers): it
+depends on (S, k) alone, whatever the chunking.
 """
 
 from __future__ import annotations

@@ -12,9 +12,12 @@ with what a campaign disperses and nothing it does not need:
 * gusts (body axes, one row per step) added to the steady wind, turned into NED through the
   attitude at the step's start and held over the step;
 * statistics of monitored signals as it flies (peak |.| from step ``k_from``, sum of squares
-  against a reference, last value) instead of logged rows, unless ``log`` is set (a re-flown
-  sample for a recording): then rows of X, Y, U are written too, and the statistics are the
-  same numbers.
+  against a reference, last value), either as perturbations from the trim or minus a baseline
+  flight's (:class:`Monitor`: the same sample flown with no command, whose monitored series the
+  baseline leg writes as it flies), and the time an effector spends at its travel or rate limit
+  (:func:`flightsim.closedloop.metrics.effector_usage`'s definition), instead of logged rows;
+  unless ``log`` is set (a re-flown sample for a recording): then rows of X, Y, U are written
+  too, and the statistics are the same numbers.
 """
 
 from __future__ import annotations
@@ -23,8 +26,9 @@ from typing import NamedTuple
 
 import numpy as np
 from flightsim.closedloop.kernels import law_step, measure, wrap_angle_kernel
+from flightsim.closedloop.metrics import RATE_TOL
 from flightsim.core import dynamics as dyn
-from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_step
+from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_rest, rk4_step
 from flightsim.jit import numba
 
 #: stats columns per monitored signal: peak |.| from k_from, sum of squares against the reference,
@@ -46,6 +50,27 @@ def _signal(y, x, i, ny, nx):
     return y[dyn.Y_R] * ca - y[dyn.Y_P] * sa
 
 
+@numba.njit(cache=True, inline="always")
+def _limited(k, y, ua, act, eidx, dt, clipped, pos):
+    """How many effectors were limited over step k - 1 (its command beyond the travel, or the
+    position from its start to step k's at the rate limit), from the outputs ``y`` at step k's
+    start and the command ``ua`` in force over step k; updates ``clipped`` and ``pos`` for the
+    next call."""
+    count = 0
+    for e in range(eidx.shape[0]):
+        ci = eidx[e]
+        p = y[dyn.NY_BASE + ci]
+        if k > 0:
+            rated = False
+            if act[ci, dyn.A_TYPE] != 0.0:
+                rated = abs(p - pos[e]) / dt >= act[ci, dyn.A_RATE] * (1.0 - RATE_TOL)
+            if clipped[e] or rated:
+                count += 1
+        clipped[e] = ua[ci] > act[ci, dyn.A_MAX] or ua[ci] < act[ci, dyn.A_MIN]
+        pos[e] = p
+    return count
+
+
 class Delays(NamedTuple):
     """Computation delay ``steps + frac`` (simulation steps) and sensor delay ``frames + frac``
     (control frames), each split into its whole part and its fraction."""
@@ -58,26 +83,41 @@ class Delays(NamedTuple):
 
 class Monitor(NamedTuple):
     """The monitored signals: indices into ``[y, x, p_s, r_s]``, trim values, wrapped (bool), and
-    the reference each is compared with (one row per step)."""
+    the reference each is compared with (one row per step).
+
+    ``base`` (steps x baseline signals; no columns: none): the baseline flight's monitored
+    perturbations at the start of each step; signal j is measured as its perturbation minus
+    ``base[:, bmap[j]]`` (the peak from ``k_from``, its unwrapped peak the same). ``keep``
+    (steps x signals; no rows: none): where this leg writes its own perturbations (the baseline
+    leg, for the others)."""
 
     idx: np.ndarray
     trim: np.ndarray
     wrap: np.ndarray
     ref: np.ndarray
+    base: np.ndarray
+    bmap: np.ndarray
+    keep: np.ndarray
 
 
 @numba.njit(cache=True, error_model="numpy", nogil=True)
 def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, wind0, delays, lag_a,
             monitor, k_from, stats, log, X, Y, U):
-    """Fly ``n`` steps; returns ``(rows, status)`` (rows = n + 1 when completed; status as
-    :data:`flightsim.core.integrate.STATUS`). ``stats[j]`` gets peak, sum of squares, final
-    value and unwrapped peak of monitored signal j (perturbations; phi-like signals wrapped).
+    """Fly ``n`` steps; returns ``(rows, status, saturated)`` (rows = n + 1 when completed;
+    status as :data:`flightsim.core.integrate.STATUS`; saturated: the seconds, summed over the
+    effectors, that an effector's command was beyond its travel or its position moved at its
+    rate limit). ``stats[j]`` gets peak, sum of squares, final value and unwrapped peak of
+    monitored signal j (perturbations, phi-like signals wrapped; minus the baseline's, when
+    ``monitor`` has one).
 
     ``model`` is written (the wind in ``pf``): pass a copy."""
     pf = model.pf
     midx = sensing.idx
     cw, cf, sw, sf = delays
-    mon_idx, mon_trim, mon_wrap, mon_ref = monitor
+    mon_idx, mon_trim, mon_wrap, mon_ref, base, bmap, keep = monitor
+    against = base.shape[1] > 0
+    keeping = keep.shape[0] > 0
+    act = model.act
     nx = x0.shape[0]
     nu = utrim.shape[0]
     ny = Y.shape[1]
@@ -113,9 +153,23 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
         stats[j, ST_FINAL] = np.nan
         stats[j, ST_UPEAK] = 0.0
     unw = np.zeros(nmon)
+    # effector limits: clipped[e] (the command of the step before beyond the travel), pos[e]
+    # (the position at that step's start); a step counts once per effector, clipped or rated
+    clipped = np.zeros(ne, dtype=np.bool_)
+    pos = np.zeros(ne)
+    n_sat = 0
     for i in range(3):
         pf[dyn.P_WIND + i] = wind0[i]
     has_gust = gust.shape[0] > 0
+    # A frame's measurement evaluates the model at the step's state with the input of the step
+    # before. When every effector the law drives has an actuator and the wind stays the same (no
+    # gusts), the step's first RK4 stage differs from that evaluation only in the actuator rows
+    # (dyn.actuator_rates): it is reused, the same bits, one evaluation in five saved at one step
+    # per frame (tools/bench_campaign.py).
+    reuse = not has_gust
+    for i in range(ne):
+        if act[eidx[i], dyn.A_TYPE] == 0.0:
+            reuse = False
     status = ST_COMPLETED
     rows = n + 1
     for k in range(n):
@@ -170,11 +224,20 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
                                              + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * gw)
         for i in range(nx):
             xp[i] = x[i]
-        if cf > 0.0:
-            rk4_step(t, x, ub, cf * dt, model, y, work)
-            rk4_step(t + cf * dt, x, ua, (1.0 - cf) * dt, model, y2, work)
+        u1 = ub if cf > 0.0 else ua  # the first (sub-)step: the older input for cf dt, or ua for dt
+        h1 = cf * dt if cf > 0.0 else dt
+        if reuse and k % spf == 0:
+            k1 = work[0, :nx]
+            for i in range(nx):
+                k1[i] = xd_s[i]
+            dyn.actuator_rates(x, u1, act, k1)
+            for i in range(ny):
+                y[i] = y_s[i]
+            rk4_rest(t, x, u1, h1, model, work)
         else:
-            rk4_step(t, x, ua, dt, model, y, work)
+            rk4_step(t, x, u1, h1, model, y, work, 1.0)
+        if cf > 0.0:
+            rk4_step(t + cf * dt, x, ua, (1.0 - cf) * dt, model, y2, work, 0.0)  # y2 is not read
         if log:
             for i in range(nx):
                 X[k, i] = xp[i]
@@ -187,10 +250,17 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
             status = st
             rows = k + 1
             break
+        n_sat += _limited(k, y, ua, act, eidx, dt, clipped, pos)
         for j in range(nmon):
             v = _signal(y, xp, mon_idx[j], ny, nx) - mon_trim[j]
             if mon_wrap[j]:
                 v = wrap_angle_kernel(v)
+            if keeping:
+                keep[k, j] = v
+            if against:
+                v -= base[k, bmap[j]]
+                unw[j] = v
+            elif mon_wrap[j]:
                 if k == 0:
                     unw[j] = v
                 else:
@@ -210,6 +280,7 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
     if status == ST_COMPLETED:  # the last row: outputs at the final state (checked, as the runner does)
         dyn.evaluate(n * dt, x, ua, model, xd_s, y_s, cwork, 1.0)
         status = check(x, y_s, env)
+        n_sat += _limited(n, y_s, ua, act, eidx, dt, clipped, pos)
         if log:
             for i in range(nx):
                 X[n, i] = x[i]
@@ -217,4 +288,4 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
                 U[n, i] = ua[i]
             for i in range(ny):
                 Y[n, i] = y_s[i]
-    return rows, status
+    return rows, status, n_sat * dt

@@ -18,7 +18,6 @@ import numpy as np
 from flightsim.campaign import turbulence as tb
 from flightsim.campaign.dispersions import Dispersions
 from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, Delays, Monitor, fly_leg
-from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.kernels import Law, Sensing
 from flightsim.closedloop.preflight import (
     setup_flight,
@@ -259,7 +258,7 @@ class LegResult:
     reason: str
     stats: np.ndarray
     log: tuple | None = None
-    time_saturated: float | None = None  # s, legs measured against a baseline (from the log)
+    time_saturated: float | None = None  # s, legs measured against a baseline
 
 
 def split_delay(v: float) -> tuple[int, float]:
@@ -269,99 +268,76 @@ def split_delay(v: float) -> tuple[int, float]:
     return w, (0.0 if f < 1e-9 else f)
 
 
+def random_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The sample's sensor errors (bias plus noise, one row per control frame) and gusts (body
+    axes, one row per step; no rows without turbulence), from ``default_rng([seed, k, 1])``.
+
+    Every leg of a sample flies the same ones (common random numbers): a leg measured against
+    the no-command baseline leg then shows the command's response, not the difference of two
+    noise or gust realisations."""
+    rng = np.random.default_rng([int(seed), int(k), 1])
+    n_frames = prep.legs[0].R.shape[0]
+    NZ = np.ascontiguousarray(si.bias + si.noise_std * rng.standard_normal((n_frames, len(si.bias))))
+    if si.turbulence is not None and si.turbulence[1] > 0:
+        gust = tb.gusts(si.turbulence[0], si.turbulence[1], si.turbulence[2], prep.V_trim, prep.dt, prep.n,
+                        rng)
+    else:
+        gust = np.zeros((0, 3))
+    return NZ, gust
+
+
+def leg_order(prep: Prepared) -> list[int]:
+    """The order legs are flown in: the baseline leg (if any) first, the others as listed."""
+    b = prep.baseline
+    return ([] if b is None else [b]) + [i for i in range(len(prep.legs)) if i != b]
+
+
+def monitor(prep: Prepared, li: int, base: np.ndarray | None) -> Monitor:
+    """Leg ``li``'s :class:`~flightsim.campaign.kernel.Monitor`: the baseline leg writes its
+    series into ``base``; the others, when the case has a baseline, are measured against it."""
+    leg = prep.legs[li]
+    none = np.zeros((0, 0))
+    bmap = np.zeros(len(leg.monitor), dtype=np.int64)
+    if prep.baseline is None:
+        against, keep = none, none
+    elif li == prep.baseline:
+        against, keep = none, base
+    else:
+        against, keep = base, none
+        bmap = np.array([prep.legs[prep.baseline].monitor.index(m) for m in leg.monitor], dtype=np.int64)
+    return Monitor(leg.mon_idx, leg.mon_trim, leg.mon_wrap, leg.mon_ref, against, bmap, keep)
+
+
 def fly_inputs(prep: Prepared, si: SampleInputs, seed: int, k: int, log: bool = False) -> list[LegResult]:
-    """Fly every leg of a dispersed sample (a case with a baseline leg: every leg logged, and the
-    others' statistics measured against the baseline's flight, :func:`against_baseline`)."""
-    keep = log
-    log = log or prep.baseline is not None
-    out = []
+    """Fly every leg of a dispersed sample (the baseline leg first: the others' statistics are
+    measured against its flight as they fly; NaN when it stopped early)."""
     law = Law(*prep.law)
     sensing = Sensing(prep.midx, prep.mtrim, prep.mwrap)
     nx, ny, nu = prep.case.params.nx, prep.case.params.ny, prep.case.params.nu
     cw, cf = split_delay(si.cdelay_steps)
     sw, sf = split_delay(si.sdelay_frames)
-    for li, leg in enumerate(prep.legs):
-        rng = np.random.default_rng([int(seed), int(k), 1 + li])
-        n_frames = leg.R.shape[0]
-        NZ = np.ascontiguousarray(si.bias + si.noise_std * rng.standard_normal((n_frames, len(si.bias))))
-        if si.turbulence is not None and si.turbulence[1] > 0:
-            gust = tb.gusts(si.turbulence[0], si.turbulence[1], si.turbulence[2], prep.V_trim, prep.dt,
-                            prep.n, rng)
-        else:
-            gust = np.zeros((0, 3))
+    NZ, gust = random_inputs(prep, si, seed, k)
+    b = prep.baseline
+    base = np.zeros((prep.n, 0 if b is None else len(prep.legs[b].monitor)))
+    out = [None] * len(prep.legs)
+    for li in leg_order(prep):
+        leg = prep.legs[li]
         model = Model(*(a.copy() for a in si.arrays))  # the kernel writes the wind into pf
         stats = np.zeros((len(leg.monitor), N_STATS))
         rows_alloc = prep.n + 1 if log else 1
         X = np.zeros((rows_alloc, nx))
         Y = np.zeros((rows_alloc, ny))
         U = np.zeros((rows_alloc, nu))
-        rows, status = fly_leg(prep.dt, prep.spf, prep.n, model, prep.env, law, si.x0, prep.u0, prep.eidx,
-                               sensing, leg.R, NZ, gust, si.wind, Delays(cw, cf, sw, sf), si.lag_a,
-                               Monitor(leg.mon_idx, leg.mon_trim, leg.mon_wrap, leg.mon_ref), leg.k_from,
-                               stats, log, X, Y, U)
+        rows, status, sat = fly_leg(prep.dt, prep.spf, prep.n, model, prep.env, law, si.x0, prep.u0,
+                                    prep.eidx, sensing, leg.R, NZ, gust, si.wind, Delays(cw, cf, sw, sf),
+                                    si.lag_a, monitor(prep, li, base), leg.k_from, stats, log, X, Y, U)
+        if b is not None and li != b and out[b].status != 0:
+            stats[:] = np.nan  # no baseline to measure against
         reason = stop_reason(prep, rows, status, Y[rows - 1] if log else None)
-        out.append(LegResult(leg.name, rows, status, reason, stats,
-                             (X[:rows], Y[:rows], U[:rows], NZ) if log else None))
-    if prep.baseline is not None:
-        against_baseline(prep, si, out)
-        if not keep:
-            for r in out:
-                r.log = None
+        out[li] = LegResult(leg.name, rows, status, reason, stats,
+                            (X[:rows], Y[:rows], U[:rows], NZ) if log else None,
+                            None if b is None or li == b else sat)
     return out
-
-
-def _series(prep: Prepared, leg: PreparedLeg, r: LegResult) -> np.ndarray:
-    """The monitored perturbations of a logged leg at the start of each step flown (the rows the
-    kernel's statistics see), ``(steps, monitored)``."""
-    X, Y = r.log[0][:r.rows - 1], r.log[1][:r.rows - 1]
-    ny, nx = Y.shape[1], X.shape[1]
-    ca, sa = np.cos(Y[:, dyn.Y_ALPHA]), np.sin(Y[:, dyn.Y_ALPHA])
-    out = np.empty((X.shape[0], len(leg.monitor)))
-    for j, i in enumerate(leg.mon_idx):
-        if i < ny:
-            v = Y[:, i]
-        elif i < ny + nx:
-            v = X[:, i - ny]
-        elif i == ny + nx:
-            v = Y[:, dyn.Y_P] * ca + Y[:, dyn.Y_R] * sa
-        else:
-            v = Y[:, dyn.Y_R] * ca - Y[:, dyn.Y_P] * sa
-        v = v - leg.mon_trim[j]
-        out[:, j] = (v + np.pi) % (2.0 * np.pi) - np.pi if leg.mon_wrap[j] else v
-    return out
-
-
-def against_baseline(prep: Prepared, si: SampleInputs, results: list[LegResult]) -> None:
-    """Replace each non-baseline leg's statistics by those of its monitored signals minus the
-    baseline leg's (the same sample's aircraft flown with no command, step by step): peak |.|
-    from ``t_from``, sum of squares against the reference, final value (peak_unwrapped = peak);
-    and set its ``time_saturated`` (s: an effector clipped at its travel or at its rate limit,
-    :func:`flightsim.closedloop.metrics.effector_usage` on the sample's own limits). NaN when
-    either flight stopped early."""
-    b = prep.baseline
-    base = results[b]
-    vb = _series(prep, prep.legs[b], base) if base.status == 0 else None
-    act = si.arrays[4]
-    effectors = prep.case.autopilot.effectors
-    for li, (leg, r) in enumerate(zip(prep.legs, results, strict=True)):
-        if li == b:
-            continue
-        if r.status != 0 or vb is None:
-            r.stats[:] = np.nan
-            continue
-        d = _series(prep, leg, r) - vb[:, [prep.legs[b].monitor.index(m) for m in leg.monitor]]
-        a = np.abs(d[leg.k_from:])
-        r.stats[:, ST_PEAK] = a.max(axis=0) if a.size else 0.0
-        r.stats[:, ST_UPEAK] = r.stats[:, ST_PEAK]
-        r.stats[:, ST_SUMSQ] = np.sum((d - leg.mon_ref[:d.shape[0]]) ** 2, axis=0)
-        r.stats[:, ST_FINAL] = d[-1]
-        t = prep.dt * np.arange(r.rows)
-        sat = 0.0
-        for e, ci in zip(effectors, prep.eidx, strict=True):
-            rate = act[ci, dyn.A_RATE] if act[ci, dyn.A_TYPE] != 0 else math.inf
-            sat += mt.effector_usage(t, r.log[1][:, dyn.NY_BASE + ci], r.log[2][:, ci], act[ci, dyn.A_MIN],
-                                     act[ci, dyn.A_MAX], rate, name=e).time_saturated_s
-        r.time_saturated = sat
 
 
 def leg_stats(prep: Prepared, results: list[LegResult]) -> dict:

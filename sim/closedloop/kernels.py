@@ -197,7 +197,7 @@ def closed_loop(t0, dt, spf, k0, k1, model, env, law, xc, utrim, eidx, sensing, 
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t, xk, u, dt, model, Y[k], work)
+        rk4_step(t, xk, u, dt, model, Y[k], work, 1.0)
         st = check(X[k], Y[k], env)
         if st != ST_COMPLETED:
             return k + 1, st
@@ -235,7 +235,7 @@ def held_segment(t0, dt, k0, nsteps, u, model, env, X, Y, U, work, sensing, nois
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t0 + k * dt, xk, uk, dt, model, Y[k], work)
+        rk4_step(t0 + k * dt, xk, uk, dt, model, Y[k], work, 1.0)
         st = check(X[k], Y[k], env)
         if st != ST_COMPLETED:
             return k + 1, st

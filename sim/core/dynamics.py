@@ -220,6 +220,27 @@ class Model(NamedTuple):
 
 # _nrt=False: the kernel allocates nothing, and without the runtime numba emits no atomic
 # reference counting of its array arguments.
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def actuator_rates(x, u, act, xdot):
+    """The actuator states' rows of ``xdot`` (first order: the rate-limited lag to the clamped
+    command; second order: position and rate). They are the only rows a command of an actuated
+    control reaches: a caller that has evaluated the state with another command of such controls
+    may replace just these (the campaign kernel, after its frame's measurement)."""
+    for i in range(act.shape[0]):
+        kind = int(act[i, A_TYPE])
+        if kind == 0:
+            continue
+        si = int(act[i, A_STATE])
+        cmd = clamp(u[i], act[i, A_MIN], act[i, A_MAX])
+        rate = act[i, A_RATE]
+        if kind == 1:
+            xdot[si] = clamp((cmd - x[si]) / act[i, A_TAU], -rate, rate)
+        else:
+            wn_ = act[i, A_WN]
+            xdot[si] = clamp(x[si + 1], -rate, rate)
+            xdot[si + 1] = wn_ * wn_ * (cmd - x[si]) - 2.0 * act[i, A_ZETA] * wn_ * x[si + 1]
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def evaluate(t, x, u, model, xdot, y, cw, full):
     """Evaluate state derivatives ``xdot`` and outputs ``y`` at (t, x, u).
@@ -595,19 +616,7 @@ def evaluate(t, x, u, model, xdot, y, cw, full):
         xdot[X_POS + 2] = c13 * u_b + c23 * v_b + c33 * w_b
 
     # --- actuators
-    for i in range(nc):
-        kind = int(act[i, A_TYPE])
-        if kind == 0:
-            continue
-        si = int(act[i, A_STATE])
-        cmd = clamp(u[i], act[i, A_MIN], act[i, A_MAX])
-        rate = act[i, A_RATE]
-        if kind == 1:
-            xdot[si] = clamp((cmd - x[si]) / act[i, A_TAU], -rate, rate)
-        else:
-            wn_ = act[i, A_WN]
-            xdot[si] = clamp(x[si + 1], -rate, rate)
-            xdot[si + 1] = wn_ * wn_ * (cmd - x[si]) - 2.0 * act[i, A_ZETA] * wn_ * x[si + 1]
+    actuator_rates(x, u, act, xdot)
     # --- engines
     for e in range(eng.shape[0]):
         if eng[e, E_TAU] > 0.0:

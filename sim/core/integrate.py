@@ -103,21 +103,30 @@ def rk4_finish(x, k1, k2, k3, k4, dt):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def rk4_step(t, x, u, dt, model, y, work):
-    """One RK4 step in place on ``x``; ``y`` receives the outputs at the step's start.
+def rk4_step(t, x, u, dt, model, y, work, full):
+    """One RK4 step in place on ``x``; ``y`` receives the outputs at the step's start (all of
+    them; with ``full`` 0.0, only those a derivative reads, for a caller that does not read
+    ``y``: :func:`flightsim.core.dynamics.evaluate`).
 
     ``work`` is scratch from :func:`make_work`. The stages are :func:`rk4_stage` and
     :func:`rk4_finish`, which Python-side integrators (the NESC external-force path) share.
     """
+    dyn.evaluate(t, x, u, model, work[0, :x.shape[0]], y, work[6], full)
+    rk4_rest(t, x, u, dt, model, work)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def rk4_rest(t, x, u, dt, model, work):
+    """The rest of an RK4 step whose first stage's derivatives at (t, x, u) are in ``work[0]``:
+    the three other stages, then the update of ``x`` in place."""
     nx = x.shape[0]
     k1 = work[0, :nx]
     k2 = work[1, :nx]
     k3 = work[2, :nx]
     k4 = work[3, :nx]
     xt = work[4, :nx]
-    ys = work[5, : y.shape[0]]
+    ys = work[5]
     cw = work[6]
-    dyn.evaluate(t, x, u, model, k1, y, cw, 1.0)
     rk4_stage(x, k1, 0.5 * dt, xt)
     dyn.evaluate(t + 0.5 * dt, xt, u, model, k2, ys, cw, 0.0)
     rk4_stage(x, k2, 0.5 * dt, xt)
@@ -136,7 +145,7 @@ def _rk4_loop(t0, U, dt, model, env, X, Y, work):
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t0 + k * dt, xk, U[k], dt, model, Y[k], work)
+        rk4_step(t0 + k * dt, xk, U[k], dt, model, Y[k], work, 1.0)
         st = check(X[k], Y[k], env)
         if st != ST_COMPLETED:
             return k + 1, st
