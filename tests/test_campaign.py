@@ -153,6 +153,41 @@ def test_the_time_at_a_limit_is_the_runners_effector_usage(tmp_path, case, prep)
     assert max(seen) > 0.05  # s: the test sees the limit
 
 
+@pytest.mark.parametrize("frames", [1.0, 1.4])
+def test_reusing_the_measurements_evaluation_changes_no_bit(tmp_path, case, prep, frames):
+    """The kernel reuses a frame's measurement evaluation as the step's first RK4 stage, patched
+    in the actuator rows, unless gusts change the wind in between. A gust table of zeros flies
+    the same physics without the reuse: the states and outputs are the same bits (a whole frame
+    of delay, and a fraction: a hold inside the step)."""
+    from flightsim.campaign.kernel import N_STATS, Delays, Monitor, fly_leg
+    from flightsim.closedloop.kernels import Law, Sensing
+    from flightsim.core import dynamics as dyn
+    from flightsim.core.dynamics import Model
+
+    d = _disp(tmp_path, case, _delay(frames) + _noise(1.0))
+    si = sp.apply(prep, d, d.sample(0, 0))
+    cw, cf = sp.split_delay(si.cdelay_steps)
+    leg = prep.legs[1]
+    nz = np.random.default_rng(1).normal(0.0, 1e-4, (leg.R.shape[0], len(prep.midx)))
+    none = np.zeros((0, 0))
+    logs = []
+    for gust in (np.zeros((0, 3)), np.zeros((prep.n, 3))):
+        p = case.params
+        X, Y, U = np.zeros((prep.n + 1, p.nx)), np.zeros((prep.n + 1, p.ny)), np.zeros((prep.n + 1, p.nu))
+        rows, status, _ = fly_leg(prep.dt, prep.spf, prep.n, Model(*(a.copy() for a in si.arrays)), prep.env,
+                                  Law(*prep.law), si.x0, prep.u0, prep.eidx,
+                                  Sensing(prep.midx, prep.mtrim, prep.mwrap), leg.R, nz, gust, si.wind,
+                                  Delays(cw, cf, 0, 0.0), si.lag_a,
+                                  Monitor(leg.mon_idx, leg.mon_trim, leg.mon_wrap, leg.mon_ref, none,
+                                          np.zeros(len(leg.monitor), dtype=np.int64), none),
+                                  leg.k_from, np.zeros((len(leg.monitor), N_STATS)), True, X, Y, U)
+        assert status == 0
+        logs.append((X, Y))
+    assert (cf > 0) == (frames != 1.0)
+    assert np.array_equal(logs[0][0], logs[1][0]) and np.array_equal(logs[0][1], logs[1][1])
+    assert np.ptp(logs[0][0][:, dyn.X_RATE]) > 0  # p moved: the step was flown
+
+
 def _same_row(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(
         a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a)

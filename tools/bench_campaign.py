@@ -4,8 +4,9 @@
 
 * ``steps_per_s_per_core``: one process flies N samples of the x15-lateral-decoupling campaign
   with its default dispersions in batched chunks (:func:`flightsim.campaign.batch.fly_chunk`;
-  each sample: the designed law at 200 Hz, dt 5 ms, two 30 s flights, metrics computed as it
-  flies), after a warm-up, median of ``--repeats``; everything a sample costs is counted
+  each sample: the designed law at 200 Hz, dt 5 ms, three 30 s flights (the no-command
+  baseline and the two steps measured against it), metrics computed as it flies), after a
+  warm-up, median of ``--repeats``; everything a sample costs is counted
   (drawing, applying the dispersions, noise tables, the compiled call, the metrics).
   ``kernel_steps_per_s`` counts the compiled call alone. The default file disperses the
   computation delay continuously around one frame, so nearly every step holds the old output
