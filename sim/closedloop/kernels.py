@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 from flightsim.core import dynamics as dyn
-from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_step
+from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_rest, rk4_step
 from flightsim.core.units import wrap_angle
 from flightsim.jit import numba
 
@@ -156,6 +156,13 @@ def closed_loop(t0, dt, spf, k0, k1, model, env, law, xc, utrim, eidx, sensing, 
     ne = eidx.shape[0]
     nx = X.shape[1]
     cw = work[6]
+    # A frame's measurement evaluates the model at the step's state with the input of the step
+    # before; when every effector the law drives has an actuator, the step's first RK4 stage
+    # differs from it only in the actuator rows (dyn.actuator_rates): it is reused, the same bits.
+    reuse = True
+    for i in range(ne):
+        if model.act[eidx[i], dyn.A_TYPE] == 0.0:
+            reuse = False
     if k0 == 0:
         u = U[0]
         for i in range(utrim.shape[0]):
@@ -197,7 +204,16 @@ def closed_loop(t0, dt, spf, k0, k1, model, env, law, xc, utrim, eidx, sensing, 
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        rk4_step(t, xk, u, dt, model, Y[k], work, 1.0)
+        if reuse and k % spf == 0:  # the measurement's evaluation, with this step's actuator rows
+            d1 = work[0, :nx]
+            for i in range(nx):
+                d1[i] = xd_s[i]
+            dyn.actuator_rates(xk, u, model.act, d1)
+            for i in range(y_s.shape[0]):
+                Y[k, i] = y_s[i]
+            rk4_rest(t, xk, u, dt, model, work)
+        else:
+            rk4_step(t, xk, u, dt, model, Y[k], work, 1.0)
         st = check(X[k], Y[k], env)
         if st != ST_COMPLETED:
             return k + 1, st
