@@ -167,10 +167,16 @@ def pngs(summary: dict, case, disp: Dispersions, out: Path) -> list[str]:
         plt.close(fig)
         files.append(str(p))
         # the judged metric that fails most often, against the top drivers of the margin (a
-        # reported metric, without a limit, never fails)
+        # reported metric, without a limit, never fails); of those that fail as often (samples
+        # that stopped fail them all), the one whose median is nearest its limit
         judged = [m for m in limited if m.limit is not None] or limited
-        worst_m = max(judged,
-                      key=lambda m: 1 - (summary["metrics"][m.name].get("fraction_within_limit") or 0))
+
+        def failing(m):
+            st = summary["metrics"][m.name]
+            near = st["median"] / m.limit if m.limit and "median" in st else 0.0
+            return 1 - (st.get("fraction_within_limit") or 0), near
+
+        worst_m = max(judged, key=failing)
         drivers = [s["parameter"] for s in summary["sensitivity"][:3]]
         if drivers:
             fig, axes = plt.subplots(1, len(drivers), figsize=(max(7, 5 * len(drivers)), 4), squeeze=False)
