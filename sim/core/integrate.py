@@ -115,7 +115,9 @@ def rk4_step(t, x, u, dt, model, y, work, full):
     rk4_rest(t, x, u, dt, model, work)
 
 
-@numba.njit(cache=True, error_model="numpy", _nrt=False)
+# inlined: a call of its own costs the free flight ~1 % more instructions per step
+# (tools/bench_instructions.py), the arguments passed again for each step
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def rk4_rest(t, x, u, dt, model, work):
     """The rest of an RK4 step whose first stage's derivatives at (t, x, u) are in ``work[0]``:
     the three other stages, then the update of ``x`` in place."""
