@@ -264,51 +264,10 @@ def test_statistics_of_a_delay_campaign(tmp_path):
 
 @pytest.mark.slow  # a scheduler and two workers started as processes: ~20-30 s
 def test_a_localhost_scheduler_with_two_workers_gives_the_local_table(tmp_path, case, prep):
-    import os
-    import socket
-    import subprocess
-    import sys
-    import time
-    from pathlib import Path
-
     d = dp.load(case.default_dispersions, case)
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    addr = f"tcp://127.0.0.1:{port}"
-    dask = str(Path(sys.executable).with_name("dask"))
-    procs = []
-    try:
-        procs.append(subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                       "--no-dashboard"], stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL, env=os.environ.copy()))
-        for _ in range(2):
-            procs.append(subprocess.Popen([dask, "worker", addr, "--nthreads", "1", "--nworkers", "1",
-                                           "--no-dashboard"], stdout=subprocess.DEVNULL,
-                                          stderr=subprocess.DEVNULL, env=os.environ.copy()))
-        from dask.distributed import Client
-
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                with Client(addr, timeout="5s") as c:
-                    if len(c.scheduler_info()["workers"]) == 2:
-                        break
-            except OSError:
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail("the scheduler and its two workers did not come up within 60 s")
-            time.sleep(0.5)
+    with engine.localhost_scheduler(2, timeout_s=60) as (addr, _):
         remote = engine.run(prep, d, 6, 4, tmp_path / "remote", scheduler=addr, chunk=2, progress=False)
         assert remote.workers == 2 and remote.worker_compiles == 0
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
     local = engine.run(prep, d, 6, 4, tmp_path / "local", workers=2, chunk=3, progress=False)
     assert _table(remote.table) == _table(local.table)
 

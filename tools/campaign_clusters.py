@@ -17,15 +17,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from flightsim.campaign import engine, report
 
 SCENARIOS = ("x15-lateral-decoupling", "harv-beta-p", "afti-f16-scas", "f86-glidepath-airspeed")
 
@@ -33,45 +33,6 @@ SCENARIOS = ("x15-lateral-decoupling", "harv-beta-p", "afti-f16-scas", "f86-glid
 def _exe(name: str) -> str:
     path = Path(sys.executable).with_name(name)
     return str(path) if path.exists() else (shutil.which(name) or name)
-
-
-def _start_cluster(log_dir: Path) -> tuple[str, list[subprocess.Popen]]:
-    """A localhost scheduler and two one-thread workers; returns its address and the processes."""
-    from dask.distributed import Client
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    addr = f"tcp://127.0.0.1:{port}"
-    procs = [subprocess.Popen([_exe("dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], stdout=subprocess.DEVNULL,
-                              stderr=open(log_dir / "scheduler.log", "w"))]
-    for i in range(2):
-        procs.append(subprocess.Popen([_exe("dask"), "worker", addr, "--nthreads", "1", "--nworkers", "1",
-                                       "--no-dashboard"], stdout=subprocess.DEVNULL,
-                                      stderr=open(log_dir / f"worker{i}.log", "w")))
-    deadline = time.monotonic() + 120
-    while True:
-        try:
-            with Client(addr, timeout="5s") as c:
-                if len(c.scheduler_info()["workers"]) == 2:
-                    return addr, procs
-        except OSError:
-            pass
-        if time.monotonic() > deadline:
-            _stop(procs)
-            raise SystemExit("the localhost scheduler and its two workers did not come up within 120 s")
-        time.sleep(0.5)
-
-
-def _stop(procs: list[subprocess.Popen]) -> None:
-    for p in reversed(procs):
-        p.terminate()
-    for p in procs:
-        try:
-            p.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            p.kill()
 
 
 def _campaign(name: str, n: int, seed: int, out: Path, scheduler: str | None) -> dict:
@@ -85,20 +46,6 @@ def _campaign(name: str, n: int, seed: int, out: Path, scheduler: str | None) ->
     if r.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(cmd)}: exit {r.returncode}\n{r.stderr.strip()}")
     return {"exit": r.returncode, "wall_s": wall, **json.loads(r.stdout)}
-
-
-def _rows(path: str) -> list[dict]:
-    import pyarrow.parquet as pq
-
-    return pq.read_table(path).sort_by("sample").to_pylist()
-
-
-def _same(a: list[dict], b: list[dict]) -> bool:
-    def eq(x, y):
-        return x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
-
-    return len(a) == len(b) and all(r.keys() == s.keys() and all(eq(r[k], s[k]) for k in r)
-                                    for r, s in zip(a, b, strict=True))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,15 +68,13 @@ def main(argv: list[str] | None = None) -> int:
         for name in args.names:  # the local cluster first: its own processes, started by the command
             results.append({"scenario": name,
                             "local": _campaign(name, args.n, args.seed, out / f"{name}-local", None)})
-        addr, procs = _start_cluster(out)
-        try:
+        with engine.localhost_scheduler(2) as (addr, _):
             for r in results:
                 name = r["scenario"]
                 r["scheduler"] = _campaign(name, args.n, args.seed, out / f"{name}-scheduler", addr)
-        finally:
-            _stop(procs)
         for r in results:
-            r["identical"] = _same(_rows(r["local"]["table"]), _rows(r["scheduler"]["table"]))
+            r["identical"] = report.same_rows(report.table_rows(r["local"]["table"]),
+                                              report.table_rows(r["scheduler"]["table"]))
     finally:
         if tmp is not None:
             tmp.cleanup()

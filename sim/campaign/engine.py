@@ -28,8 +28,12 @@ import hashlib
 import itertools
 import json
 import os
+import socket
+import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -213,3 +217,47 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
     return CampaignRun(out, table_path, n, len(todo), len(done), time.perf_counter() - t0, flight_s,
                        n_workers, scheduler or f"LocalCluster({workers} processes)", fly_wall,
                        worker_compiles)
+
+
+@contextmanager
+def localhost_scheduler(workers: int = 2, nanny: bool = True,
+                        timeout_s: float = 120.0) -> Iterator[tuple[str, list[subprocess.Popen]]]:
+    """A ``dask scheduler`` and ``workers`` one-thread ``dask worker`` processes on localhost, as a
+    user starts them for ``--scheduler``: yields ``(address, worker processes)`` once all have
+    registered, and stops them on leaving. ``nanny=False``: workers without a nanny (killing one
+    kills the worker, not a process that restarts it)."""
+    from dask.distributed import Client  # lazy: Dask's client is only needed here and in run
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    dask = Path(sys.executable).with_name("dask")
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": os.environ.copy()}
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], **quiet)]
+    extra = ["--nworkers", "1"] if nanny else ["--no-nanny"]
+    procs += [subprocess.Popen([str(dask), "worker", addr, "--nthreads", "1", *extra,
+                                "--no-dashboard"], **quiet) for _ in range(workers)]
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                with Client(addr, timeout="5s") as c:
+                    if len(c.scheduler_info()["workers"]) == workers:
+                        break
+            except OSError:
+                pass
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the localhost scheduler and its {workers} workers did not come up "
+                                   f"within {timeout_s:g} s")
+            time.sleep(0.5)
+        yield addr, procs[1:]
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()

@@ -25,10 +25,16 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from flightsim.closedloop.kernels import law_step, measure, wrap_angle_kernel
+from flightsim.closedloop.kernels import (
+    all_actuated,
+    law_step,
+    measure,
+    rk4_step_from_measurement,
+    wrap_angle_kernel,
+)
 from flightsim.closedloop.metrics import RATE_TOL
 from flightsim.core import dynamics as dyn
-from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_rest, rk4_step
+from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_step
 from flightsim.jit import numba
 
 #: stats columns per monitored signal: peak |.| from k_from, sum of squares against the reference,
@@ -162,14 +168,9 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
         pf[dyn.P_WIND + i] = wind0[i]
     has_gust = gust.shape[0] > 0
     # A frame's measurement evaluates the model at the step's state with the input of the step
-    # before. When every effector the law drives has an actuator and the wind stays the same (no
-    # gusts), the step's first RK4 stage differs from that evaluation only in the actuator rows
-    # (dyn.actuator_rates): it is reused, the same bits, one evaluation in five saved at one step
-    # per frame (tools/bench_campaign.py).
-    reuse = not has_gust
-    for i in range(ne):
-        if act[eidx[i], dyn.A_TYPE] == 0.0:
-            reuse = False
+    # before: reused as the step's first RK4 stage (rk4_step_from_measurement) unless gusts change
+    # the wind in between; one evaluation in five saved at one step per frame.
+    reuse = not has_gust and all_actuated(act, eidx)
     status = ST_COMPLETED
     rows = n + 1
     for k in range(n):
@@ -227,13 +228,7 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
         u1 = ub if cf > 0.0 else ua  # the first (sub-)step: the older input for cf dt, or ua for dt
         h1 = cf * dt if cf > 0.0 else dt
         if reuse and k % spf == 0:
-            k1 = work[0, :nx]
-            for i in range(nx):
-                k1[i] = xd_s[i]
-            dyn.actuator_rates(x, u1, act, k1)
-            for i in range(ny):
-                y[i] = y_s[i]
-            rk4_rest(t, x, u1, h1, model, work)
+            rk4_step_from_measurement(t, x, u1, h1, model, y, work, xd_s, y_s)
         else:
             rk4_step(t, x, u1, h1, model, y, work, 1.0)
         if cf > 0.0:

@@ -14,6 +14,20 @@ from flightsim.analysis.statistics import clopper_pearson
 from flightsim.campaign.dispersions import Dispersions
 
 
+def table_rows(path) -> list[dict]:
+    """The rows of a ``samples.parquet`` table, sorted by sample."""
+    return pq.read_table(path).sort_by("sample").to_pylist()
+
+
+def same_rows(a: list[dict], b: list[dict]) -> bool:
+    """Rows equal to the bit (NaN equal to NaN: a flight that left its envelope has NaN metrics)."""
+    def eq(x, y):
+        return x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
+
+    return len(a) == len(b) and all(r.keys() == q.keys() and all(eq(r[k], q[k]) for k in r)
+                                    for r, q in zip(a, b, strict=True))
+
+
 def _summary(v: np.ndarray) -> dict:
     f = v[np.isfinite(v)]
     if f.size == 0:

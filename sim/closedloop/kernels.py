@@ -138,6 +138,33 @@ def affine_row(M, N, i, x, w, nx, nw):
     return s1 + s2
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def all_actuated(act, eidx):
+    """Whether every effector the law drives has an actuator: then a command reaches the
+    derivatives only through the actuator rows (:func:`flightsim.core.dynamics.actuator_rates`)."""
+    for i in range(eidx.shape[0]):
+        if act[eidx[i], dyn.A_TYPE] == 0.0:
+            return False
+    return True
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def rk4_step_from_measurement(t, x, u, dt, model, y, work, xd_m, y_m):
+    """:func:`~flightsim.core.integrate.rk4_step` whose first stage is the frame's measurement
+    evaluation at this state (derivatives ``xd_m``, outputs ``y_m``), taken with the input of the
+    step before, its actuator rows recomputed for ``u``. The same bits as the full step when
+    :func:`all_actuated` holds and the model is unchanged in between (no gust); one evaluation
+    fewer."""
+    nx = x.shape[0]
+    k1 = work[0, :nx]
+    for i in range(nx):
+        k1[i] = xd_m[i]
+    dyn.actuator_rates(x, u, model.act, k1)
+    for i in range(y.shape[0]):
+        y[i] = y_m[i]
+    rk4_rest(t, x, u, dt, model, work)
+
+
 # nogil: a recorder thread sends the rows already flown while the next segment flies
 @numba.njit(cache=True, error_model="numpy", _nrt=False, nogil=True)
 def closed_loop(t0, dt, spf, k0, k1, model, env, law, xc, utrim, eidx, sensing, R, NZ, rec, scr):
@@ -156,13 +183,7 @@ def closed_loop(t0, dt, spf, k0, k1, model, env, law, xc, utrim, eidx, sensing, 
     ne = eidx.shape[0]
     nx = X.shape[1]
     cw = work[6]
-    # A frame's measurement evaluates the model at the step's state with the input of the step
-    # before; when every effector the law drives has an actuator, the step's first RK4 stage
-    # differs from it only in the actuator rows (dyn.actuator_rates): it is reused, the same bits.
-    reuse = True
-    for i in range(ne):
-        if model.act[eidx[i], dyn.A_TYPE] == 0.0:
-            reuse = False
+    reuse = all_actuated(model.act, eidx)
     if k0 == 0:
         u = U[0]
         for i in range(utrim.shape[0]):
@@ -204,14 +225,8 @@ def closed_loop(t0, dt, spf, k0, k1, model, env, law, xc, utrim, eidx, sensing, 
         xk = X[k + 1]
         for i in range(nx):
             xk[i] = X[k, i]
-        if reuse and k % spf == 0:  # the measurement's evaluation, with this step's actuator rows
-            d1 = work[0, :nx]
-            for i in range(nx):
-                d1[i] = xd_s[i]
-            dyn.actuator_rates(xk, u, model.act, d1)
-            for i in range(y_s.shape[0]):
-                Y[k, i] = y_s[i]
-            rk4_rest(t, xk, u, dt, model, work)
+        if reuse and k % spf == 0:
+            rk4_step_from_measurement(t, xk, u, dt, model, Y[k], work, xd_s, y_s)
         else:
             rk4_step(t, xk, u, dt, model, Y[k], work, 1.0)
         st = check(X[k], Y[k], env)
