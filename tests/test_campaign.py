@@ -83,14 +83,35 @@ def test_one_frame_of_delay_gives_the_measured_interaction(tmp_path, case, prep)
     assert row["passed"]
 
 
-def test_a_fractional_delay_is_a_hold_inside_the_step(tmp_path, case):
-    """Half a frame at dt is one whole step at dt / 2 (two steps per frame): the same states."""
-    d = _disp(tmp_path, case, _delay(0.5))
-    p1 = sp.prepare(case)
-    p2 = sp.prepare(dataclasses.replace(case, dt=case.dt / 2))
-    x1 = sp.fly_inputs(p1, sp.apply(p1, d, d.sample(0, 0)), 0, 0, log=True)[1].log[0]
-    x2 = sp.fly_inputs(p2, sp.apply(p2, d, d.sample(0, 0)), 0, 0, log=True)[1].log[0]
-    assert np.array_equal(x1, x2[::2])
+def _states(case, tmp_path, frames: float, div: int) -> np.ndarray:
+    """The beta-step leg's states at the frame times, sample 0, flown at dt / div."""
+    d = _disp(tmp_path, case, _delay(frames), f"delay-{frames}.toml")
+    p = sp.prepare(dataclasses.replace(case, dt=case.dt / div))
+    return sp.fly_inputs(p, sp.apply(p, d, d.sample(0, 0)), 0, 0, log=True)[1].log[0][::div]
+
+
+def _relative_error(x: np.ndarray, ref: np.ndarray) -> float:
+    """Largest error over the flight, each state as a fraction of its range (constant ones left out)."""
+    span = np.ptp(ref, axis=0)
+    moved = span > 0
+    return float(np.max(np.abs(x - ref)[:, moved] / span[moved]))
+
+
+@pytest.mark.parametrize("frames", [0.5, 1.25])
+def test_a_fractional_delay_is_as_accurate_as_a_whole_one(tmp_path, case, frames):
+    """A fraction of a step of computation delay is a hold inside the step: RK4 steps where the
+    input changes, and the states at the frame times are its dense output (O(h^4)). The reference
+    is the same flight at dt / 8, where the delay is whole steps (4 and 10): at dt the states are
+    as near it as a whole frame's delay flown at dt is to its own (within 2x), they converge at
+    RK4's order (halving dt gains over 8x), and the delay itself moves them far more."""
+    whole = _relative_error(_states(case, tmp_path, 1.0, 1), _states(case, tmp_path, 1.0, 8))
+    ref = _states(case, tmp_path, frames, 8)
+    at_dt = _relative_error(_states(case, tmp_path, frames, 1), ref)
+    at_half = _relative_error(_states(case, tmp_path, frames, 2), ref)
+    assert at_dt < 2 * whole, (at_dt, whole)
+    assert at_half < at_dt / 8, (at_half, at_dt)
+    other = _relative_error(_states(case, tmp_path, math.floor(frames), 1), ref)
+    assert other > 1e4 * at_dt, (other, at_dt)
 
 
 def test_refly_alone_gives_the_same_bits_and_logging_changes_nothing(case, prep):
@@ -210,8 +231,7 @@ def test_a_batched_chunk_is_each_sample_flown_alone(case, prep, variant):
     assert len({r["phi_step.interaction"] for r in whole}) == 4
 
 
-def _table(path):
-    return pq.read_table(path).sort_by("sample").to_pylist()
+_table = report.table_rows
 
 
 @pytest.mark.slow  # three local clusters: ~30 s
@@ -222,13 +242,13 @@ def test_chunking_workers_and_resume_do_not_change_the_table(tmp_path, case, pre
     t1 = _table(r1.table)
     assert [r["sample"] for r in t1] == list(range(7))
     assert r1.worker_compiles == 0 and r2.worker_compiles == 0  # loaded from numba's cache
-    assert t1 == _table(r2.table)
+    assert report.same_rows(t1, _table(r2.table))
     # an interrupted campaign: one chunk lost; --resume flies it alone
     lost = engine.chunk_path(tmp_path / "b", 2)
     lost.unlink()
     r3 = engine.run(prep, d, 7, 2, tmp_path / "b", workers=1, chunk=2, resume=True, progress=False)
     assert (r3.chunks_flown, r3.chunks_resumed) == (1, 3)
-    assert _table(r3.table) == t1
+    assert report.same_rows(_table(r3.table), t1)
     # each row is its sample flown alone
     alone, _ = sp.fly_sample(prep, d, 2, 5)
     assert all((t1[5][k] == v) or (isinstance(v, float) and math.isnan(v) and math.isnan(t1[5][k]))
@@ -269,7 +289,7 @@ def test_a_localhost_scheduler_with_two_workers_gives_the_local_table(tmp_path, 
         remote = engine.run(prep, d, 6, 4, tmp_path / "remote", scheduler=addr, chunk=2, progress=False)
         assert remote.workers == 2 and remote.worker_compiles == 0
     local = engine.run(prep, d, 6, 4, tmp_path / "local", workers=2, chunk=3, progress=False)
-    assert _table(remote.table) == _table(local.table)
+    assert report.same_rows(_table(remote.table), _table(local.table))
 
 
 def _cli(*argv):

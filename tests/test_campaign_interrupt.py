@@ -38,7 +38,7 @@ def _exe():
 
 
 @pytest.mark.slow  # a campaign interrupted, then resumed, from the command line: ~1-2 min
-def test_ctrl_c_keeps_finished_chunks_and_resume_completes_the_same_table(tmp_path, case, prep):
+def test_ctrl_c_keeps_finished_chunks_and_resume_completes_the_same_table(tmp_path):
     disp_file = tmp_path / "delay.toml"
     disp_file.write_text(DELAY)
     out = tmp_path / "c"
@@ -62,9 +62,15 @@ def test_ctrl_c_keeps_finished_chunks_and_resume_completes_the_same_table(tmp_pa
     assert r.returncode in (0, 1), r.stderr
     rows = report.table_rows(out / "samples.parquet")
     assert [x["sample"] for x in rows] == list(range(30))
-    d = dp.load(disp_file, case)
-    fresh = batch.fly_chunk(prep, d, 4, 0, 30)  # the whole campaign, uninterrupted, in one call
-    assert report.same_rows(rows, fresh)
+    # the whole campaign, uninterrupted, from the command line too: the command line runs BLAS on
+    # one thread (cli.main.one_blas_thread), and the design's last bits depend on BLAS's threads,
+    # so an in-process flight of this test's (threaded) design is not the reference
+    whole = tmp_path / "whole"
+    uninterrupted = [_exe(), "campaign", NAME, "--dispersions", str(disp_file), "-n", "30", "--chunk", "30",
+                     "--workers", "1", "--seed", "4", "--out", str(whole), "--no-png", "--record-worst", "0"]
+    r = subprocess.run(uninterrupted, capture_output=True, text=True, timeout=900)
+    assert r.returncode in (0, 1), r.stderr
+    assert report.same_rows(rows, report.table_rows(whole / "samples.parquet"))
     # the kept chunks were not flown again
     assert report.same_rows([rows[k] for k in kept_rows], list(kept_rows.values()))
 

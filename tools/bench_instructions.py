@@ -6,7 +6,9 @@ under valgrind's callgrind as the difference between two measured calls of diffe
 (N1 and N2 steps, or K1 and K2 calls), so interpreter start-up, imports, kernel loading and
 each call's fixed set-up cancel. The cases are tools/bench.py's: the F-86 free flight (every
 state and output logged), the F-86 and X-15 LQI closed loops (compiled path), the F-86 full
-trim and its 12-state linearization.
+trim and its 12-state linearization; and tools/bench_campaign.py's: samples of the X-15
+campaign with its default dispersions (18,000 steps a sample; left out for a tree without
+campaigns).
 
 The run measures two trees: this checkout ("after") and ``--before REV`` (default
 ``d10eb4e^``, the commit before the layered layout), checked out into a temporary
@@ -45,17 +47,17 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_BEFORE = "d10eb4e^"
-CASES = ("free_flight", "f86_closed_loop", "x15_closed_loop", "trim", "linearize")
+CASES = ("free_flight", "f86_closed_loop", "x15_closed_loop", "trim", "linearize", "x15_campaign")
 #: what a case's size counts
 UNITS = {"free_flight": "step", "f86_closed_loop": "step", "x15_closed_loop": "step",
-         "trim": "call", "linearize": "call"}
+         "trim": "call", "linearize": "call", "x15_campaign": "sample"}
 DT = 0.005  # tools/bench.py's step
 RATE_HZ = 100.0
 #: counted sizes (N1, N2) per case, full and --tiny
 SIZES = {"free_flight": (200, 2200), "f86_closed_loop": (200, 2200), "x15_closed_loop": (200, 2200),
-         "trim": (1, 4), "linearize": (1, 4)}
+         "trim": (1, 4), "linearize": (1, 4), "x15_campaign": (2, 6)}
 TINY_SIZES = {"free_flight": (20, 220), "f86_closed_loop": (20, 220), "x15_closed_loop": (20, 220),
-              "trim": (1, 2), "linearize": (1, 2)}
+              "trim": (1, 2), "linearize": (1, 2), "x15_campaign": (1, 2)}
 #: the module of each name in each layout (the adapter for the tree before the layered layout)
 LAYOUTS = {
     "layered": {"trim": "flightsim.analysis.trim", "linearize": "flightsim.analysis.linearize",
@@ -131,11 +133,33 @@ def _cases(m) -> dict:
                 fn()
         return work
 
-    return {"free_flight": free_flight,
-            "f86_closed_loop": closed_loop(f86, tp86, ap86, cmd86),
-            "x15_closed_loop": closed_loop(x15, tp15, ap15, cmd15),
-            "trim": calls(lambda: m["trim"].trim(f86, **cond)),
-            "linearize": calls(lambda: m["linearize"].linearize(tp86, "full"))}
+    cases = {"free_flight": free_flight,
+             "f86_closed_loop": closed_loop(f86, tp86, ap86, cmd86),
+             "x15_closed_loop": closed_loop(x15, tp15, ap15, cmd15),
+             "trim": calls(lambda: m["trim"].trim(f86, **cond)),
+             "linearize": calls(lambda: m["linearize"].linearize(tp86, "full"))}
+    if importlib.util.find_spec("flightsim.campaign"):  # trees since issue 18
+        cases["x15_campaign"] = _campaign_case()
+    return cases
+
+
+def _campaign_case():
+    """n samples of the X-15 campaign with its default dispersions (tools/bench_campaign.py's
+    figure: three 30 s legs a sample, 18,000 steps), one batched call."""
+    from flightsim.campaign import batch
+    from flightsim.campaign import dispersions as dp
+    from flightsim.campaign import sample as sp
+    from flightsim.scenario.discovery import get
+
+    case = get("x15-lateral-decoupling").campaign_case()
+    prep = sp.prepare(case)
+    disp = dp.load(case.default_dispersions, case)
+
+    def work(n):
+        rows = batch.fly_chunk(prep, disp, 0, 0, n)
+        if len(rows) != n:
+            raise BenchError(f"the campaign chunk gave {len(rows)} rows for {n} samples")
+    return work
 
 
 def child_instructions(sizes: dict) -> list:
@@ -149,6 +173,8 @@ def child_instructions(sizes: dict) -> list:
     cases = _cases(m)
     order = []
     for case, (n1, n2) in sizes.items():
+        if case not in cases:  # a case the tree has not got (the campaign, before issue 18)
+            continue
         cases[case](n1)  # warm: kernels loaded, lazy paths taken
         for n in (n1, n2, n1):
             gc.collect()
@@ -165,6 +191,8 @@ def child_wall(sizes: dict, repeats: int) -> dict:
     cases = _cases(m)
     out = {"layout": layout}
     for case, (n1, n2) in sizes.items():
+        if case not in cases:
+            continue
         cases[case](n1)
         times = []
         for _ in range(repeats):
@@ -331,7 +359,7 @@ def run(rev: str, workdir: Path, rounds: int, repeats: int, tiny: bool, jsbsim: 
             res = json.loads(_child(py, "wall", sizes, _env(workdir / f"numba-{t}"), repeats)
                              .strip().splitlines()[-1])
             for c in CASES:
-                wall[t][c] += res[c]
+                wall[t][c] += res.get(c, [])
     counts = {}
     for t, py in trees.items():
         env = _env(workdir / f"numba-{t}-valgrind-cpu", cpu)
@@ -343,7 +371,7 @@ def run(rev: str, workdir: Path, rounds: int, repeats: int, tiny: bool, jsbsim: 
     res = {"before": {"rev": rev, "commit": before_commit},
            "after": {"commit": head, "uncommitted_changes": dirty},
            "valgrind_cpu": cpu[0], "dt": DT, "rate_hz": RATE_HZ, "cases": {}}
-    for c in CASES:
+    for c in (c for c in CASES if c in counts["before"] and c in counts["after"]):
         b, a = counts["before"][c], counts["after"][c]
         wb, wa = statistics.median(wall["before"][c]), statistics.median(wall["after"][c])
         res["cases"][c] = {
@@ -353,7 +381,7 @@ def run(rev: str, workdir: Path, rounds: int, repeats: int, tiny: bool, jsbsim: 
             "spread_before": b["spread_per_unit"], "spread_after": a["spread_per_unit"],
             "counted": {"before": b, "after": a},
             "wall_s_before": wb, "wall_s_after": wa, "wall_ratio": wa / wb,
-            "wall_runs": len(wall["after"][c]), "jsbsim_wall_s": js[c] if js else None}
+            "wall_runs": len(wall["after"][c]), "jsbsim_wall_s": js.get(c) if js else None}
     if js:
         res["jsbsim_notes"] = js["notes"]
     return res

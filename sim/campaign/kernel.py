@@ -5,8 +5,10 @@
 with what a campaign disperses and nothing it does not need:
 
 * computation delay: the output reaches the actuators ``cw + cf`` steps late (whole steps
-  through a FIFO of held inputs; a fraction ``cf`` as a hold inside the step: the step is
-  integrated as two RK4 sub-steps, ``cf dt`` on the older input, then the rest);
+  through a FIFO of held inputs; a fraction ``cf`` as a hold inside the step: RK4 steps on the
+  grid ``t_k + cf dt``, where the input changes, and the state at each frame time, which the
+  sensors see and the statistics judge, is the step's dense output
+  (:func:`~flightsim.core.integrate.hermite`);
 * sensor lag (a first-order filter per measurement at the control rate, ``mf += a (m - mf)``)
   and sensor delay (whole frames through a FIFO, a fraction by linear interpolation);
 * gusts (body axes, one row per step) added to the steady wind, turned into NED through the
@@ -29,12 +31,13 @@ from flightsim.closedloop.kernels import (
     all_actuated,
     law_step,
     measure,
+    measurements,
     rk4_step_from_measurement,
     wrap_angle_kernel,
 )
 from flightsim.closedloop.metrics import RATE_TOL
 from flightsim.core import dynamics as dyn
-from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, rk4_step
+from flightsim.core.integrate import ST_COMPLETED, ST_CONTROLLER, check, hermite, rk4_rest, rk4_step
 from flightsim.jit import numba
 
 #: stats columns per monitored signal: peak |.| from k_from, sum of squares against the reference,
@@ -75,6 +78,26 @@ def _limited(k, y, ua, act, eidx, dt, clipped, pos):
         clipped[e] = ua[ci] > act[ci, dyn.A_MAX] or ua[ci] < act[ci, dyn.A_MIN]
         pos[e] = p
     return count
+
+
+@numba.njit(cache=True, inline="always")
+def _gust_wind(pf, wind0, g, x):
+    """The wind over a step: the steady wind plus the step's body-axes gust ``g`` turned into NED
+    through the attitude of the state ``x`` at the step's start (``wind_n = C_bn^T g_b``)."""
+    q0 = x[dyn.X_QUAT]
+    q1 = x[dyn.X_QUAT + 1]
+    q2 = x[dyn.X_QUAT + 2]
+    q3 = x[dyn.X_QUAT + 3]
+    gu = g[0]
+    gv = g[1]
+    gw = g[2]
+    pf[dyn.P_WIND] = wind0[0] + ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * gu
+                                 + 2 * (q1 * q2 - q0 * q3) * gv + 2 * (q1 * q3 + q0 * q2) * gw)
+    pf[dyn.P_WIND + 1] = wind0[1] + (2 * (q1 * q2 + q0 * q3) * gu
+                                     + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * gv
+                                     + 2 * (q2 * q3 - q0 * q1) * gw)
+    pf[dyn.P_WIND + 2] = wind0[2] + (2 * (q1 * q3 - q0 * q2) * gu + 2 * (q2 * q3 + q0 * q1) * gv
+                                     + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * gw)
 
 
 class Delays(NamedTuple):
@@ -152,7 +175,6 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
     mring = np.empty((Ls, nm))
     ucmd = utrim.copy()
     ua = utrim.copy()
-    ub = utrim.copy()
     for j in range(nmon):
         stats[j, ST_PEAK] = 0.0
         stats[j, ST_SUMSQ] = 0.0
@@ -168,16 +190,34 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
         pf[dyn.P_WIND + i] = wind0[i]
     has_gust = gust.shape[0] > 0
     # A frame's measurement evaluates the model at the step's state with the input of the step
-    # before: reused as the step's first RK4 stage (rk4_step_from_measurement) unless gusts change
+    # before: reused as the step's first RK4 stage (its actuator rows patched) unless gusts change
     # the wind in between; one evaluation in five saved at one step per frame.
     reuse = not has_gust and all_actuated(act, eidx)
+    # A fraction cf of a step of computation delay: the input changes cf dt into every step.
+    # RK4 then steps on the grid s_k = t_k + cf dt, where the input is constant over a step,
+    # and the state at the frame time t_k (measured, logged, judged) is the step's dense output
+    # (integrate.hermite, O(h^4) like RK4 itself), from the end derivative the next step's first
+    # stage reuses: five evaluations a step, where two RK4 sub-steps cost seven.
+    dense = cf > 0.0
+    xt = x0.copy()  # dense: the state at the frame time t_k (x is the state at s_k)
+    xd1 = np.empty(nx)  # dense: the derivatives at (s_k, x) with the input of the step before
+    if dense:
+        if has_gust:
+            _gust_wind(pf, wind0, gust[0], x)
+        # outputs at t_0, then the trim input held to s_0
+        dyn.evaluate(0.0, x, utrim, model, work[0, :nx], y_s, cwork, 1.0)
+        rk4_rest(0.0, x, utrim, cf * dt, model, work)
+        dyn.evaluate(cf * dt, x, utrim, model, xd1, y2, cwork, 0.0)
     status = ST_COMPLETED
     rows = n + 1
     for k in range(n):
         t = k * dt
         if k % spf == 0:
             f = k // spf
-            measure(t, x, ua, model, xd_s, y_s, cwork, sensing, NZ[f], m)
+            if dense:  # the outputs at (t_k, xt) were evaluated at the end of the step before
+                measurements(xt, y_s, sensing, NZ[f], m)
+            else:
+                measure(t, x, ua, model, xd_s, y_s, cwork, sensing, NZ[f], m)
             for j in range(nm):
                 if f == 0 or lag_a[j] == 1.0:  # no lag: the measurement itself, bit for bit
                     mf[j] = m[j]
@@ -203,51 +243,45 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
         for i in range(nu):
             uring[k % Lu, i] = ucmd[i]
         ka = k - cw
-        kb = k - cw - 1
         for i in range(nu):
             ua[i] = uring[ka % Lu, i] if ka >= 0 else utrim[i]
-            ub[i] = uring[kb % Lu, i] if kb >= 0 else utrim[i]
         if has_gust:
-            q0 = x[dyn.X_QUAT]
-            q1 = x[dyn.X_QUAT + 1]
-            q2 = x[dyn.X_QUAT + 2]
-            q3 = x[dyn.X_QUAT + 3]
-            gu = gust[k, 0]
-            gv = gust[k, 1]
-            gw = gust[k, 2]
-            # wind_n = C_bn^T g_b
-            pf[dyn.P_WIND] = wind0[0] + ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * gu
-                                         + 2 * (q1 * q2 - q0 * q3) * gv + 2 * (q1 * q3 + q0 * q2) * gw)
-            pf[dyn.P_WIND + 1] = wind0[1] + (2 * (q1 * q2 + q0 * q3) * gu
-                                             + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * gv
-                                             + 2 * (q2 * q3 - q0 * q1) * gw)
-            pf[dyn.P_WIND + 2] = wind0[2] + (2 * (q1 * q3 - q0 * q2) * gu + 2 * (q2 * q3 + q0 * q1) * gv
-                                             + (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * gw)
+            _gust_wind(pf, wind0, gust[k], x)
         for i in range(nx):
             xp[i] = x[i]
-        u1 = ub if cf > 0.0 else ua  # the first (sub-)step: the older input for cf dt, or ua for dt
-        h1 = cf * dt if cf > 0.0 else dt
-        if reuse and k % spf == 0:
-            rk4_step_from_measurement(t, x, u1, h1, model, y, work, xd_s, y_s)
-        else:
-            rk4_step(t, x, u1, h1, model, y, work, 1.0)
-        if cf > 0.0:
-            rk4_step(t + cf * dt, x, ua, (1.0 - cf) * dt, model, y2, work, 0.0)  # y2 is not read
+        if not dense:  # one RK4 step over [t_k, t_k+1] with ua; y: the outputs at t_k
+            if reuse and k % spf == 0:
+                rk4_step_from_measurement(t, x, ua, dt, model, y, work, xd_s, y_s)
+            else:
+                rk4_step(t, x, ua, dt, model, y, work, 1.0)
+            xr = xp
+            yr = y
+        else:  # one RK4 step over [s_k, s_k+1] with ua; row k: xt and y_s
+            k1 = work[0, :nx]
+            if reuse:
+                for i in range(nx):
+                    k1[i] = xd1[i]
+                dyn.actuator_rates(xp, ua, act, k1)
+            else:
+                dyn.evaluate(t + cf * dt, xp, ua, model, k1, y2, cwork, 0.0)
+            rk4_rest(t + cf * dt, x, ua, dt, model, work)
+            xr = xt
+            yr = y_s
         if log:
             for i in range(nx):
-                X[k, i] = xp[i]
+                X[k, i] = xr[i]
             for i in range(ny):
-                Y[k, i] = y[i]
+                Y[k, i] = yr[i]
             for i in range(nu):
                 U[k, i] = ua[i]
-        st = check(xp, y, env)
+        st = check(xr, yr, env)
         if st != ST_COMPLETED:
             status = st
             rows = k + 1
             break
-        n_sat += _limited(k, y, ua, act, eidx, dt, clipped, pos)
+        n_sat += _limited(k, yr, ua, act, eidx, dt, clipped, pos)
         for j in range(nmon):
-            v = _signal(y, xp, mon_idx[j], ny, nx) - mon_trim[j]
+            v = _signal(yr, xr, mon_idx[j], ny, nx) - mon_trim[j]
             if mon_wrap[j]:
                 v = wrap_angle_kernel(v)
             if keeping:
@@ -272,13 +306,21 @@ def fly_leg(dt, spf, n, model, env, law, x0, utrim, eidx, sensing, R, NZ, gust, 
             d = v - mon_ref[k, j]
             stats[j, ST_SUMSQ] += d * d
             stats[j, ST_FINAL] = v
+        if dense:  # the next frame time t_k+1 = s_k+1 - cf dt: its state and outputs
+            dyn.evaluate(t + (1.0 + cf) * dt, x, ua, model, xd1, y2, cwork, 0.0)
+            hermite(xp, work[0, :nx], x, xd1, dt, 1.0 - cf, xt)
+            dyn.evaluate(t + dt, xt, ua, model, xd_s, y_s, cwork, 1.0)
     if status == ST_COMPLETED:  # the last row: outputs at the final state (checked, as the runner does)
-        dyn.evaluate(n * dt, x, ua, model, xd_s, y_s, cwork, 1.0)
-        status = check(x, y_s, env)
+        if dense:
+            xr = xt
+        else:
+            dyn.evaluate(n * dt, x, ua, model, xd_s, y_s, cwork, 1.0)
+            xr = x
+        status = check(xr, y_s, env)
         n_sat += _limited(n, y_s, ua, act, eidx, dt, clipped, pos)
         if log:
             for i in range(nx):
-                X[n, i] = x[i]
+                X[n, i] = xr[i]
             for i in range(nu):
                 U[n, i] = ua[i]
             for i in range(ny):

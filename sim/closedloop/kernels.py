@@ -76,6 +76,12 @@ class Scratch(NamedTuple):
 def measure(t, x, u, model, xdot, y, cw, sensing, noise, m):
     """Measurements m = signal(x, u) - trim + noise; signal index into [y, x, p_s, r_s]."""
     dyn.evaluate(t, x, u, model, xdot, y, cw, 1.0)
+    measurements(x, y, sensing, noise, m)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def measurements(x, y, sensing, noise, m):
+    """:func:`measure` from outputs ``y`` already evaluated at the state ``x``."""
     ny = y.shape[0]
     nx = x.shape[0]
     midx = sensing.idx

@@ -138,6 +138,24 @@ def rk4_rest(t, x, u, dt, model, work):
     rk4_finish(x, k1, k2, k3, k4, dt)
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def hermite(x0, f0, x1, f1, h, theta, out):
+    """RK4's dense output: the state a fraction ``theta`` into a step of ``h`` from ``x0`` to
+    ``x1``, by the cubic Hermite interpolant of the end states and their derivatives ``f0``,
+    ``f1`` (both at the step's input); error O(h^4), the order of RK4's global error (Hairer,
+    Norsett & Wanner, *Solving ODEs I*, II.6). The attitude quaternion is renormalised as a
+    step's end is."""
+    th2 = theta * theta
+    th3 = th2 * theta
+    a0 = 2.0 * th3 - 3.0 * th2 + 1.0
+    b0 = h * (th3 - 2.0 * th2 + theta)
+    a1 = 3.0 * th2 - 2.0 * th3
+    b1 = h * (th3 - th2)
+    for i in range(x0.shape[0]):
+        out[i] = a0 * x0[i] + b0 * f0[i] + a1 * x1[i] + b1 * f1[i]
+    _normalize_quaternion(out)
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _rk4_loop(t0, U, dt, model, env, X, Y, work):
     """The stepping loop proper: row k of X holds the state, row k+1 is stepped in place."""
