@@ -10,8 +10,9 @@
   (drawing, applying the dispersions, noise tables, the compiled call, the metrics).
   ``kernel_steps_per_s`` counts the compiled call alone. The default file disperses the
   computation delay continuously around one frame, so nearly every step holds the old output
-  for a fraction of it: two RK4 sub-steps. ``..._whole_frame_delay``: the same file with both
-  delays set to whole frames (one RK4 step per step).
+  for a fraction of it: RK4 steps where the input changes, and the state at each frame time is
+  the step's dense output (five evaluations a step). ``..._whole_frame_delay``: the same file
+  with both delays set to whole frames (four evaluations a step).
 * ``jsbsim_steps_per_s``: JSBSim's stock X15 flown from Python at the same dt and rate, in the
   same run (tools/bench_closed_loop.py's ``jsbsim_rate``, the LQI law of that benchmark).
 * ``scaling_2_workers``: samples per second of ``flightsim.campaign.engine.run`` on a local

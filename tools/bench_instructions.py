@@ -392,15 +392,15 @@ def text(res: dict) -> str:
              f"before {res['before']['rev']} ({res['before']['commit'][:10]}), after "
              f"{res['after']['commit'][:10]}"
              + (" + uncommitted changes" if res["after"]["uncommitted_changes"] else ""),
-             f"  {'case':18}{'before':>12}{'after':>12}{'ratio':>8}{'spread':>8}   "
+             f"  {'case':21}{'before':>13}{'after':>13}{'ratio':>8}{'spread':>8}   "
              f"{'wall before':>12}{'wall after':>12}{'ratio':>7}{'JSBSim':>12}"]
     for c, r in res["cases"].items():
         js = r["jsbsim_wall_s"]
         unit = "us" if r["unit"] == "step" else "ms"
         k = 1e6 if unit == "us" else 1e3
         spread = max(r["spread_before"], r["spread_after"]) / r["instructions_before"]
-        lines.append(f"  {c + '/' + r['unit']:18}{r['instructions_before']:12,.0f}"
-                     f"{r['instructions_after']:12,.0f}"
+        lines.append(f"  {c + '/' + r['unit']:21}{r['instructions_before']:13,.0f}"
+                     f"{r['instructions_after']:13,.0f}"
                      f"{r['ratio']:8.3f}{spread:8.1%}   {r['wall_s_before'] * k:9.2f} {unit}"
                      f"{r['wall_s_after'] * k:9.2f} {unit}{r['wall_ratio']:7.2f}"
                      + (f"{js * k:9.2f} {unit}" if js else f"{'-':>12}"))
