@@ -16,10 +16,12 @@
 * ``jsbsim_steps_per_s``: JSBSim's stock X15 flown from Python at the same dt and rate, in the
   same run (tools/bench_closed_loop.py's ``jsbsim_rate``, the LQI law of that benchmark).
 * ``scaling_2_workers``: samples per second of ``flightsim.campaign.engine.run`` on a local
-  cluster of 2 worker processes over 1 (cluster start-up excluded).
-* ``seconds_for_10000_flights_of_30s``: 10,000 flights of 30 s (10,000 / legs per sample samples:
-  the no-command baseline leg and the two steps) at the measured 2-worker rate (extrapolated, not
-  flown).
+  cluster of 2 worker processes over 1, from the first chunk sent to the last result: the
+  cluster's start-up and the workers' one-time kernel load (``startup_s_...``) excluded.
+* ``seconds_for_10000_flights_of_30s``: the wall time of ``engine.run`` flying 10,000 flights of
+  30 s (``--flights``; 10,000 / legs per sample samples: the no-command baseline leg and the two
+  steps) on a local cluster of 2 workers, start-up included (the law's design, done once
+  before, is not); ``..._extrapolated``: the start-up plus the flights at the scaling run's rate.
 
 Targets (issue 18): >= 2,000,000 steps/s per core, ratio >= 50, scaling >= 1.8, 10,000 flights
 within 60 s on this 2-core machine.
@@ -30,6 +32,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import math
 import statistics
 import sys
 import tempfile
@@ -53,6 +56,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="repeats of the one-process figure (median)")
     ap.add_argument("--scaling-samples", type=int, default=200,
                     help="samples per cluster run of the scaling measurement (default 200)")
+    ap.add_argument("--flights", type=int, default=10000,
+                    help="flights of the campaign flown on 2 workers for the wall-time figure "
+                         "(default 10000; 0: extrapolate only)")
     args = ap.parse_args(argv)
 
     from flightsim.campaign import batch, engine
@@ -95,11 +101,19 @@ def main(argv: list[str] | None = None) -> int:
         whole_frame, whole_frame_kernel = rate(dp.load(p, case))
     js = _jsbsim_rate(prep.dt, 1.0 / case.autopilot.dt)
     rates = {}
+    startup = {}
+    flown = None
     with tempfile.TemporaryDirectory() as tmp:
         for w in (1, 2):
             r = engine.run(prep, disp, args.scaling_samples, 0, Path(tmp) / f"w{w}", workers=w,
                            chunk=max(1, args.scaling_samples // (4 * w)), progress=False)
             rates[w] = args.scaling_samples / r.fly_wall_s
+            startup[w] = r.startup_s
+        if args.flights:
+            n = math.ceil(args.flights / len(prep.legs))
+            r = engine.run(prep, disp, n, 1, Path(tmp) / "flights", workers=2, progress=False)
+            flown = {"samples": n, "flights": n * len(prep.legs), "wall_s": r.wall_s,
+                     "startup_s": r.startup_s, "fly_wall_s": r.fly_wall_s}
     res = {
         "scenario": case.scenario, "dt": prep.dt, "rate_hz": 1.0 / case.autopilot.dt,
         "steps_per_sample": steps, "samples": args.samples,
@@ -112,7 +126,10 @@ def main(argv: list[str] | None = None) -> int:
         "samples_per_s_1_worker": rates[1], "samples_per_s_2_workers": rates[2],
         "scaling_2_workers": rates[2] / rates[1],
         "legs_per_sample": len(prep.legs),
-        "seconds_for_10000_flights_of_30s": 10000 / len(prep.legs) / rates[2],
+        "startup_s_1_worker": startup[1], "startup_s_2_workers": startup[2],
+        "seconds_for_10000_flights_of_30s_extrapolated": startup[2] + 10000 / len(prep.legs) / rates[2],
+        "seconds_for_10000_flights_of_30s": flown["wall_s"] if flown else None,
+        "flown": flown,
         "targets": {"steps_per_s_per_core": 2e6, "ratio": 50, "scaling_2_workers": 1.8,
                     "seconds_for_10000_flights_of_30s": 60},
     }
@@ -129,8 +146,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  JSBSim stock X15 (Python)    {js:12,.0f} steps/s; ratio {res['ratio']:.1f} (target 50)")
     print(f"  local cluster: {rates[1]:.1f} samples/s on 1 worker, {rates[2]:.1f} on 2: "
           f"scaling {res['scaling_2_workers']:.2f} (target 1.8)")
-    print(f"  10,000 flights of 30 s: {res['seconds_for_10000_flights_of_30s']:.0f} s at that rate "
-          "(extrapolated; target 60 s)")
+    print(f"  start-up (cluster, workers' kernels loaded): {startup[1]:.1f} s with 1 worker, "
+          f"{startup[2]:.1f} s with 2")
+    print(f"  10,000 flights of 30 s: {res['seconds_for_10000_flights_of_30s_extrapolated']:.0f} s "
+          "extrapolated from that (start-up + flights at the 2-worker rate; target 60 s)")
+    if flown:
+        print(f"  flown: {flown['flights']:,} flights ({flown['samples']:,} samples) on 2 workers in "
+              f"{flown['wall_s']:.1f} s (start-up {flown['startup_s']:.1f} s; target 60 s)")
     return 0
 
 

@@ -4,11 +4,12 @@ The default is an embedded ``dask.distributed.LocalCluster`` of ``workers`` proc
 thread each; ``scheduler="tcp://HOST:PORT"`` uses a running cluster instead. The client
 resolves the case once (:func:`flightsim.campaign.sample.prepare`), flies a chunk of one sample
 itself (which compiles the batched kernel, :mod:`flightsim.campaign.batch`, into numba's on-disk
-cache, or loads it from there), then sends the chunks, a few more than the workers in flight at
-a time (a million samples never wait in memory; each chunk's table is released once written).
-Every worker process imports :mod:`flightsim` before any kernel (unpickling the case does), so
-its ``NUMBA_CACHE_DIR`` is the package's, and it loads the compiled kernel from the cache
-once, not once per task.
+cache, or loads it from there), has every worker do the same (:func:`warm_worker`, all at
+once), then sends the chunks, a few more than the workers in flight at a time (a million
+samples never wait in memory; each chunk's table is released once written). Every worker
+process imports :mod:`flightsim` before any kernel (unpickling the case does), so its
+``NUMBA_CACHE_DIR`` is the package's, and it loads the compiled kernel from the cache once,
+not once per task.
 
 Output folder::
 
@@ -79,6 +80,13 @@ def run_chunk(prep: Prepared, disp: Dispersions, seed: int, first: int,
     return first, table, time.perf_counter() - t0, kernel_compiles()
 
 
+def warm_worker(prep: Prepared, disp: Dispersions, seed: int) -> int:
+    """Load the batched kernel on this worker (flying sample 0, result dropped): the kernel
+    compiles in this process so far (a Dask task, one per worker before the chunks)."""
+    fly_chunk(prep, disp, seed, 0, 1)
+    return kernel_compiles()
+
+
 def _progress_enabled() -> bool:
     return sys.stderr.isatty() and os.environ.get("CI", "").lower() != "true"
 
@@ -100,8 +108,9 @@ class CampaignRun:
     flight_s: float
     workers: int
     scheduler: str
-    fly_wall_s: float = 0.0  # from the first task sent to the last result (no cluster start-up)
+    fly_wall_s: float = 0.0  # from the first chunk sent to the last result (no start-up, no warm-up)
     worker_compiles: int = 0  # kernel compilations on the workers (0: all loaded from the cache)
+    startup_s: float = 0.0  # from the call to the first chunk sent: design reuse, cluster, warm-up
 
 
 def chunk_path(out: Path, first: int) -> Path:
@@ -165,8 +174,15 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
                                        dashboard_address=None, silence_logs=40)
                 client = Client(cluster)
             try:
-                n_workers = len(client.scheduler_info()["workers"])
+                names = list(client.scheduler_info()["workers"])
+                n_workers = len(names)
                 fp, fd = client.scatter([prep, disp], broadcast=True)
+                # each worker imports flightsim and loads the kernels from the cache (1-2 s, once)
+                # before the first chunk is sent, all at once: fly_wall_s then times the flights
+                warm = [client.submit(warm_worker, fp, fd, seed, workers=[w], allow_other_workers=False,
+                                      pure=False) for w in names]
+                worker_compiles = max(client.gather(warm), default=0)
+                warm_s = time.perf_counter() - t0
                 # a bounded number of chunks in flight: a million samples never wait in memory
                 window = max(4, 3 * n_workers)
                 queue = iter(todo)
@@ -207,6 +223,7 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
         else:
             n_workers = 0
             fly_wall = 0.0
+            warm_s = time.perf_counter() - t0
     except KeyboardInterrupt as exc:
         exc.chunks_kept = sum(chunk_path(out, a).exists() for a, _ in bounds)
         exc.chunks_total = len(bounds)
@@ -216,7 +233,7 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
     tmp_table.replace(table_path)
     return CampaignRun(out, table_path, n, len(todo), len(done), time.perf_counter() - t0, flight_s,
                        n_workers, scheduler or f"LocalCluster({workers} processes)", fly_wall,
-                       worker_compiles)
+                       worker_compiles, warm_s)
 
 
 @contextmanager
