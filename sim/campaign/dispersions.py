@@ -46,12 +46,12 @@ depends on (S, k) alone, whatever the chunking.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import scipy.stats
+from flightsim import validation as V
 from flightsim.campaign.turbulence import DEFAULT_LENGTH_FT, FORMS
 from flightsim.core.units import DEG
 
@@ -136,9 +136,17 @@ def _fail(path, where: str, why: str):
 
 
 def _number(path, where, key, v) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        _fail(path, where, f"'{key}' must be a finite number, got {v!r}")
+    try:
+        ok = not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+    except OverflowError:  # an int too big for a float
+        ok = False
+    if not ok:
+        _fail(path, where, f"'{key}' must be a finite number, got {V.describe(v)}")
     return float(v)
+
+
+def _text(v) -> bool:
+    return isinstance(v, str) and bool(v.strip())
 
 
 def target_dimension(target: str, case) -> tuple[str, tuple[str, ...]]:
@@ -224,21 +232,36 @@ def load(path: str | Path, case) -> Dispersions:
         One line naming the file and the key at fault.
     """
     path = Path(path)
+    text = V.read_text(path, DispersionError, "dispersion")
+    return from_dict(V.parse_toml(text, str(path), DispersionError), case, path)
+
+
+def from_dict(raw, case, path: str | Path) -> Dispersions:
+    """:func:`load` of data already parsed from the file ``path`` (named in the errors)."""
+    if not isinstance(raw, dict):
+        _fail(path, "(top level)", f"expected a table, found {V.describe(raw)}")
+    V.check_depth(raw, str(path), DispersionError)
     try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise DispersionError(f"{path}: no such dispersion file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DispersionError(f"{path}: not TOML: {exc}") from None
+        return _from_dict(raw, case, Path(path))
+    except DispersionError:
+        raise
+    except (ArithmeticError, LookupError, TypeError, ValueError, AttributeError, RecursionError) as exc:
+        # the last resort: a check is missing somewhere (the fuzz test fails on this wording)
+        raise DispersionError(V.one_line(
+            f"{path}: unexpected malformed input ({type(exc).__name__}: {str(exc)[:200]}); "
+            "expected a file as scenarios/CAMPAIGNS.md describes")) from None
+
+
+def _from_dict(raw: dict, case, path: Path) -> Dispersions:
     allowed_top = {"format", "scenario", "description", "turbulence", "dispersion"}
     for k in raw:
         if k not in allowed_top:
             _fail(path, k, f"unknown key; expected {', '.join(sorted(allowed_top))}")
     if raw.get("format") != FORMAT:
-        _fail(path, "format", f"expected {FORMAT!r}, got {raw.get('format')!r}")
+        _fail(path, "format", f"expected {FORMAT!r}, got {V.describe(raw.get('format'))}")
     scen = raw.get("scenario")
     if scen != case.scenario:
-        _fail(path, "scenario", f"the file is for {scen!r}, the campaign flies {case.scenario!r}")
+        _fail(path, "scenario", f"the file is for {V.describe(scen)}, the campaign flies {case.scenario!r}")
     turb = raw.get("turbulence")
     if turb is not None:
         if not isinstance(turb, dict):
@@ -247,7 +270,7 @@ def load(path: str | Path, case) -> Dispersions:
             if k not in ("form", "length_ft", "sigma_ft_s", "source", "assumed"):
                 _fail(path, f"turbulence.{k}", "unknown key; expected form, length_ft, sigma_ft_s, "
                                                "source or assumed")
-        if turb.get("form") not in FORMS:
+        if not isinstance(turb.get("form"), str) or turb["form"] not in FORMS:
             _fail(path, "turbulence.form", f"expected one of {', '.join(FORMS)}, got {turb.get('form')!r}")
         turb = dict(turb)
         turb["length_ft"] = _number(path, "turbulence", "length_ft",
@@ -255,7 +278,7 @@ def load(path: str | Path, case) -> Dispersions:
         turb["sigma_ft_s"] = _number(path, "turbulence", "sigma_ft_s", turb.get("sigma_ft_s", 0.0))
         if turb["length_ft"] <= 0 or turb["sigma_ft_s"] < 0:
             _fail(path, "turbulence", "length_ft must be > 0 and sigma_ft_s >= 0")
-        if not (turb.get("source") or turb.get("assumed")):
+        if not (_text(turb.get("source")) or _text(turb.get("assumed"))):
             _fail(path, "turbulence", "needs 'source' or 'assumed' (with the reason)")
     items = []
     seen = set()
@@ -280,13 +303,13 @@ def load(path: str | Path, case) -> Dispersions:
         if target.startswith("turbulence.") and turb is None:
             _fail(path, f"{where}.target", "a turbulence target needs a [turbulence] table (its form)")
         dist = d.get("distribution")
-        if dist not in DISTRIBUTIONS:
+        if not isinstance(dist, str) or dist not in DISTRIBUTIONS:
             _fail(path, f"{where}.distribution", f"expected one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
         mode = d.get("mode", "absolute")
         if mode not in modes:
             _fail(path, f"{where}.mode", f"expected {' or '.join(modes)}, got {mode!r}")
         unit = d.get("unit", "1")
-        if unit not in UNITS:
+        if not isinstance(unit, str) or unit not in UNITS:
             _fail(path, f"{where}.unit", f"unknown unit {unit!r}; known: {', '.join(UNITS)}")
         if mode == "relative" and unit != "1":
             _fail(path, f"{where}.unit", "a relative dispersion is a fraction: unit '1'")
@@ -316,8 +339,8 @@ def load(path: str | Path, case) -> Dispersions:
             _fail(path, where, "the mean must lie within [low, high]")
         src = d.get("source")
         assumed = d.get("assumed")
-        if not (isinstance(src, str) and src.strip()) and not (isinstance(assumed, str) and assumed.strip()):
-            _fail(path, where, "needs 'source', or 'assumed' with the reason")
-        source = src if src else f"assumed: {assumed}"
+        if not _text(src) and not _text(assumed):
+            _fail(path, where, "needs 'source', or 'assumed' with the reason (text)")
+        source = src if _text(src) else f"assumed: {assumed}"
         items.append(Dispersion(target, dist, mode, args, unit, source))
     return Dispersions(str(path), scen, str(raw.get("description", "")), items, turb, raw)

@@ -207,7 +207,8 @@ def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
             eng[i, dyn.E_TAU] = max(mod(eng[i, dyn.E_TAU], d, v), 1e-6)
         elif p[0] == "sensor":
             if p[1] == "delay":
-                sd = max(_to_seconds(d, v, prep.period), 0.0) / prep.period
+                # at most the flight: a longer delay acts as that one (the sensors never report)
+                sd = min(max(_to_seconds(d, v, prep.period), 0.0), prep.n * prep.dt) / prep.period
             else:
                 j = meas.index(p[1])
                 if p[2] == "bias":
@@ -217,7 +218,7 @@ def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
                 else:
                     lag[j] = max(v, 0.0)
         elif p[0] == "computation":
-            cd = max(_to_seconds(d, v, prep.period), 0.0) / prep.dt
+            cd = min(max(_to_seconds(d, v, prep.period), 0.0), prep.n * prep.dt) / prep.dt
         elif p[0] == "initial":
             name = p[1]
             if name in ("p", "q", "r"):
