@@ -26,7 +26,10 @@ its condition, the closed-loop roots and the limits. What each run does:
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
+from pathlib import Path
 
 import numpy as np
 from flightsim.autopilots import falb_wolovich as fw
@@ -35,6 +38,7 @@ from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.profiles import Step
 from flightsim.core.units import DEG
 from flightsim.scenario.base import RunOptions, Scenario
+from flightsim.scenario.campaign import CampaignLeg, CampaignMetric, CampaignRequirement, JSBSimCampaignCase
 from flightsim.scenario.results import ScenarioResult
 from flightsim.scenarios._common import (
     StepCell,
@@ -78,6 +82,18 @@ def campaign_judge(limits: dict, amplitude: float, t_step: float):
         return ok, vals
 
     return judge
+
+
+def campaign_metrics(stats: dict, amplitude: float) -> dict:
+    """The metrics of a ``flightsim campaign`` sample from its legs' statistics: each step's
+    interaction, the peak of its off-axis response minus the no-command flight's from the step
+    on, in % of the step (as :func:`campaign_judge`), and every flight completed."""
+    vals = {"no_command.completed": bool(stats["no_command.completed"])}
+    for ch in CHANNELS:
+        off = "beta" if ch == "phi" else "phi"
+        vals[f"{ch}_step.interaction"] = 100 * stats[f"{ch}_step.{off}.peak"] / amplitude
+        vals[f"{ch}_step.completed"] = bool(stats[f"{ch}_step.completed"])
+    return vals
 
 
 class JSBSimLateralDecoupling(Scenario):
@@ -140,6 +156,40 @@ class JSBSimLateralDecoupling(Scenario):
         ap = LinearAutopilot.from_gains(K, list(CHANNELS), STATES, EFFECTORS, RATE_HZ,
                                         name=f"gilbert-jsbsim-{self.stock}")
         return plant, tp, lm, diff, d, ap
+
+    # ------------------------------------------------------------------------------ campaign
+    def campaign_case(self, options: RunOptions | None = None) -> JSBSimCampaignCase:
+        """The law designed on the nominal stock model (:meth:`design`), flown by ``flightsim
+        campaign`` on JSBSim: a flight with no command (the baseline), then the 1 deg phi and
+        beta steps, ``campaign_duration`` s each; each step's interaction (its off-axis
+        response minus the baseline's, peak from the step) within the scenario's limit, every
+        flight completed. Dispersions: what a stock plant takes (computation delay, measurement
+        bias and noise, initial offsets, wind, fuel; ``<module>.dispersions.toml``)."""
+        plant, tp, _, _, _, ap = self.design()
+        plant.close()  # every sample loads its own (flightsim.campaign.jsbsim_flights)
+        tp = dataclasses.replace(tp, plant_id=0)
+        legs = [CampaignLeg("no_command", {}, list(CHANNELS))]
+        legs += [CampaignLeg(f"{ch}_step", {ch: Step(AMPLITUDE, T_STEP)}, list(CHANNELS), T_STEP)
+                 for ch in CHANNELS]
+        lim = 100 * self.interaction_limit
+        metrics = [CampaignMetric(f"{ch}_step.interaction", "%", lim,
+                                  description=f"peak |{'beta' if ch == 'phi' else 'phi'}| of the {ch} step "
+                                              "minus the no-command flight's, from the step")
+                   for ch in CHANNELS]
+        metrics += [CampaignMetric(f"{leg.name}.completed", "", None, kind="true",
+                                   description="the flight flew its whole length") for leg in legs]
+        module = Path(__import__(type(self).__module__, fromlist=["_"]).__file__)
+        req = [CampaignRequirement(f"P(interaction <= {lim:g} %) >= 0.95", 0.95,
+                                   metrics=[f"{ch}_step.interaction" for ch in CHANNELS],
+                                   description="both steps within the interaction limit")]
+        return JSBSimCampaignCase(
+            self.name, None, tp, ap, DT, self.campaign_duration, legs, metrics,
+            functools.partial(campaign_metrics, amplitude=AMPLITUDE), dict(SIGNALS),
+            module.with_name(f"{module.stem}.dispersions.toml"),
+            {"beta": "rad", "phi": "rad", "p": "rad/s", "r": "rad/s"},
+            f"1 deg phi and beta steps on JSBSim's stock {self.stock}, {self.campaign_duration:g} s, "
+            "against a flight with no command", req, "no_command",
+            stock=self.stock, fuel_lb=float(sum(tp.tanks.values())))
 
     # ------------------------------------------------------------------------------ run
     def run(self, options: RunOptions) -> ScenarioResult:

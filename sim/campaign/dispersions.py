@@ -57,13 +57,16 @@ from flightsim.core.units import DEG
 
 FORMAT = "flightsim-dispersions-1"
 DISTRIBUTIONS = {"normal": ("std",), "uniform": ("low", "high"), "truncnormal": ("std", "low", "high"),
-                 "constant": ("value",)}
-_OPTIONAL = {"normal": ("mean",), "truncnormal": ("mean",), "uniform": (), "constant": ()}
+                 "constant": ("value",), "integer": ("low", "high")}
+_OPTIONAL = {"normal": ("mean",), "truncnormal": ("mean",), "uniform": (), "constant": (), "integer": ()}
+#: the largest bound of an ``integer`` distribution (whole numbers a float holds exactly)
+_INT_MAX = 2.0**52
 #: unit -> (dimension, factor to internal units)
 UNITS = {"1": ("1", 1.0), "rad": ("angle", 1.0), "deg": ("angle", DEG), "rad/s": ("rate", 1.0),
          "deg/s": ("rate", DEG), "s": ("time", 1.0), "ms": ("time", 1e-3), "frames": ("frames", 1.0),
          "ft": ("length", 1.0), "ft/s": ("speed", 1.0), "slug": ("mass", 1.0),
-         "slug*ft^2": ("inertia", 1.0), "1/rad": ("1/angle", 1.0), "1/deg": ("1/angle", 1 / DEG)}
+         "slug*ft^2": ("inertia", 1.0), "1/rad": ("1/angle", 1.0), "1/deg": ("1/angle", 1 / DEG),
+         "lb": ("weight", 1.0)}
 _INITIAL = {"p": "rate", "q": "rate", "r": "rate", "phi": "angle", "theta": "angle", "psi": "angle",
             "alpha": "angle", "beta": "angle", "V": "speed", "altitude": "length"}
 _MEAS_DIM = {"rad": "angle", "rad/s": "rate", "ft/s": "speed", "ft": "length", "1": "1",
@@ -107,6 +110,8 @@ class Dispersion:
             lo, hi = (a["low"] - m) / s, (a["high"] - m) / s
             z = scipy.stats.truncnorm.ppf(rng.random(), lo, hi)
             return f * (m + s * float(z))
+        if self.distribution == "integer":
+            return f * (a["low"] + float(rng.integers(0, int(a["high"] - a["low"]) + 1)))
         return f * a["value"]
 
 
@@ -149,8 +154,69 @@ def _text(v) -> bool:
     return isinstance(v, str) and bool(v.strip())
 
 
+#: what a stock JSBSim plant takes (its model lives in its XML files; the rest is refused)
+JSBSIM_TARGETS = ("computation.delay, sensor.<measurement>.bias|noise_std, initial.beta|phi|p|r, "
+                  "wind.north|east|down, mass.fuel")
+_JSBSIM_WHY = {"aero": "its aerodynamic coefficients and tables live in its XML files",
+               "mass": "its mass, inertia and CG live in its XML files (mass.fuel changes the tanks' "
+                       "contents)",
+               "actuator": "its actuators live in its FCS XML files",
+               "engine": "its engines live in its XML files",
+               "turbulence": "the campaign does not drive JSBSim's own turbulence models",
+               "sensor": "the JSBSim runner adds measurement bias and noise only (no sensor lag or delay)",
+               "initial": "its trim restarts with offsets of beta, phi, p and r only"}
+#: a stock model whose tanks hold less than this (lb) has no fuel to disperse (the X15 carries 6 lb)
+JSBSIM_FUEL_MIN_LB = 100.0
+
+
+def is_jsbsim(case) -> bool:
+    """A case flown on a stock JSBSim plant (:class:`flightsim.scenario.campaign.JSBSimCampaignCase`)."""
+    return getattr(case, "plant", "kernel") == "jsbsim"
+
+
+def _jsbsim_target(target: str, case) -> tuple[str, tuple[str, ...]]:
+    parts = target.split(".")
+    head = parts[0]
+    if head == "computation" and parts[1:] == ["delay"]:
+        return "delay", ("absolute",)
+    if head == "sensor" and len(parts) == 3 and parts[2] in ("bias", "noise_std"):
+        meas = case.autopilot.measurements
+        if parts[1] not in meas:
+            raise KeyError(f"the law measures no {parts[1]!r}; it measures {', '.join(meas)}")
+        return f"measurement:{parts[1]}", ("absolute",)
+    if head == "initial" and len(parts) == 2 and parts[1] in ("beta", "phi", "p", "r"):
+        return _INITIAL[parts[1]], ("absolute",)
+    if head == "wind" and len(parts) == 2 and parts[1] in ("north", "east", "down"):
+        return "speed", ("absolute",)
+    if target == "mass.fuel":
+        if case.fuel_lb < JSBSIM_FUEL_MIN_LB:
+            raise KeyError(f"the stock {case.stock}'s tanks hold {case.fuel_lb:g} lb at the trim: no fuel "
+                           f"to disperse (at least {JSBSIM_FUEL_MIN_LB:g} lb)")
+        return "weight", ("relative", "absolute")
+    why = _JSBSIM_WHY.get(head, "unknown target")
+    raise KeyError(f"a stock JSBSim plant (jsbsim:{case.stock}) cannot take {target}: {why}; it takes "
+                   f"{JSBSIM_TARGETS}")
+
+
+def _jsbsim_delay_whole(d: dict, dist: str, unit: str, period: float) -> bool:
+    """Every draw of a computation delay is a whole number of control periods (JSBSim holds the
+    law's output whole periods; fractions would need rounding, which the campaign never does)."""
+    f = UNITS[unit][1] / (1.0 if unit == "frames" else period)  # one unit of x, in periods
+
+    def whole(v: float) -> bool:
+        return abs(v - round(v)) <= 1e-9 * max(1.0, abs(v))
+
+    if dist == "constant":
+        return whole(d["value"] * f)
+    if dist == "integer":
+        return whole(f) and whole(d["low"] * f)
+    return False
+
+
 def target_dimension(target: str, case) -> tuple[str, tuple[str, ...]]:
     """``(dimension, modes allowed)`` of a target on a campaign case; raises KeyError with why."""
+    if is_jsbsim(case):
+        return _jsbsim_target(target, case)
     parts = target.split(".")
     head = parts[0]
     ac = case.params.aircraft
@@ -280,6 +346,9 @@ def _from_dict(raw: dict, case, path: Path) -> Dispersions:
             _fail(path, "turbulence", "length_ft must be > 0 and sigma_ft_s >= 0")
         if not (_text(turb.get("source")) or _text(turb.get("assumed"))):
             _fail(path, "turbulence", "needs 'source' or 'assumed' (with the reason)")
+        if is_jsbsim(case):
+            _fail(path, "turbulence", f"a stock JSBSim plant (jsbsim:{case.stock}) cannot take it: "
+                                      f"{_JSBSIM_WHY['turbulence']}; it takes {JSBSIM_TARGETS}")
     items = []
     seen = set()
     entries = raw.get("dispersion", [])
@@ -333,10 +402,21 @@ def _from_dict(raw: dict, case, path: Path) -> Dispersions:
                 args[k] = _number(path, where, k, d[k])
         if "std" in args and args["std"] <= 0:
             _fail(path, f"{where}.std", "must be > 0")
-        if "low" in args and not args["low"] < args["high"]:
+        if dist == "integer":
+            if not all(abs(args[k]) <= _INT_MAX and args[k] == math.floor(args[k]) for k in ("low", "high")):
+                _fail(path, where, f"an integer distribution needs whole 'low' and 'high' within "
+                                   f"+-2^52, got {args['low']:g} and {args['high']:g}")
+            if not args["low"] <= args["high"]:
+                _fail(path, where, "'low' must not exceed 'high'")
+        elif "low" in args and not args["low"] < args["high"]:
             _fail(path, where, "'low' must be below 'high'")
         if dist == "truncnormal" and not args["low"] <= args.get("mean", 0.0) <= args["high"]:
             _fail(path, where, "the mean must lie within [low, high]")
+        if target == "computation.delay" and is_jsbsim(case) and not _jsbsim_delay_whole(
+                args, dist, unit, case.autopilot.dt):
+            _fail(path, where, f"a stock JSBSim plant holds the law's output whole control periods "
+                               f"({1e3 * case.autopilot.dt:g} ms): a {dist} delay in {unit} draws "
+                               "fractions of one; use a constant or an integer distribution of whole frames")
         src = d.get("source")
         assumed = d.get("assumed")
         if not _text(src) and not _text(assumed):

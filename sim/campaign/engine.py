@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-from flightsim.campaign.batch import fly_batch, fly_chunk
+from flightsim.campaign.batch import fly_batch
 from flightsim.campaign.dispersions import Dispersions
 from flightsim.campaign.kernel import fly_leg
 from flightsim.campaign.sample import Prepared
@@ -74,7 +74,7 @@ def run_chunk(prep: Prepared, disp: Dispersions, seed: int, first: int,
     """Fly samples ``first .. last-1`` (one batched compiled call): ``(first, table, seconds,
     kernel compiles in this process so far)`` (a Dask task)."""
     t0 = time.perf_counter()
-    rows = fly_chunk(prep, disp, seed, first, last)
+    rows = prep.fly_chunk(disp, seed, first, last)
     sch = schema(prep, disp)
     table = pa.Table.from_pylist(rows, schema=sch)
     return first, table, time.perf_counter() - t0, kernel_compiles()
@@ -82,8 +82,9 @@ def run_chunk(prep: Prepared, disp: Dispersions, seed: int, first: int,
 
 def warm_worker(prep: Prepared, disp: Dispersions, seed: int) -> int:
     """Load the batched kernel on this worker (flying sample 0, result dropped): the kernel
-    compiles in this process so far (a Dask task, one per worker before the chunks)."""
-    fly_chunk(prep, disp, seed, 0, 1)
+    compiles in this process so far (a Dask task, one per worker before the chunks; a JSBSim case
+    compiles nothing: it loads JSBSim and flies its sample 0)."""
+    prep.fly_chunk(disp, seed, 0, 1)
     return kernel_compiles()
 
 
@@ -150,7 +151,7 @@ def run(prep: Prepared, disp: Dispersions, n: int, seed: int, out: str | Path, *
     todo = [(a, b) for a, b in bounds if a not in done]
     show = _progress_enabled() if progress is None else progress
     # the kernel compiled (or loaded from the cache) here, before any worker needs it
-    fly_chunk(prep, disp, seed, 0, 1)
+    prep.fly_chunk(disp, seed, 0, 1)
     table_path = out / "samples.parquet"
     tmp_table = out / "samples.parquet.part"
     writer = pq.ParquetWriter(tmp_table, sch)

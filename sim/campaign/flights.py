@@ -4,7 +4,8 @@ The sample is re-flown by the same compiled kernel with logging on (the same num
 row: the statistics are computed alike whether rows are logged or not), and each leg becomes a
 ``Flight`` (nonlinear log, held commands; the controller's outputs and measurements are not
 logged by the campaign kernel and are left at zero) written through the scenario recording
-path (:func:`flightsim.scenario.jobs.recording_job`).
+path (:func:`flightsim.scenario.jobs.recording_job`). A JSBSim case's sample is re-flown by
+JSBSim (:mod:`flightsim.campaign.jsbsim_flights`): its legs are the runner's own records.
 
 The recordings name the re-flyer ``campaign`` (:func:`refly_campaign`, registered with
 :mod:`flightsim.recording.reflyers`): ``flightsim replay FILE.rrd`` re-flies the sample from the
@@ -35,7 +36,11 @@ from flightsim.scenario.results import RecordedFlight, ScenarioError
 
 
 def sample_flights(prep: Prepared, disp, seed: int, k: int) -> list[tuple[str, Flight]]:
-    """``[(leg name, Flight)]`` of sample ``k``."""
+    """``[(leg name, Flight)]`` of sample ``k`` (a JSBSim case's prepared object flies its own:
+    :meth:`flightsim.campaign.jsbsim_flights.JSBSimPrepared.sample_flights`)."""
+    own = getattr(prep, "sample_flights", None)
+    if own is not None:
+        return own(disp, seed, k)
     case = prep.case
     params, ap = case.params, case.autopilot
     row, results = fly_sample(prep, disp, seed, k, log=True)

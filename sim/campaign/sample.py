@@ -76,9 +76,25 @@ class Prepared:
     def steps_per_sample(self) -> int:
         return self.n * len(self.legs)
 
+    def fly_chunk(self, disp, seed: int, first: int, last: int) -> list[dict]:
+        """The rows of samples ``first .. last-1``: one batched compiled call."""
+        from flightsim.campaign.batch import fly_chunk  # lazy: batch imports this module
 
-def prepare(case) -> Prepared:
-    """Resolve a campaign case once."""
+        return fly_chunk(self, disp, seed, first, last)
+
+    def fly_sample(self, disp, seed: int, k: int, log: bool = False) -> tuple[dict, list]:
+        """Sample ``k`` alone: :func:`fly_sample`."""
+        return fly_sample(self, disp, seed, k, log=log)
+
+
+def prepare(case):
+    """Resolve a campaign case once: a :class:`Prepared` for the compiled kernel, or for a case
+    on a stock JSBSim plant a :class:`flightsim.campaign.jsbsim_flights.JSBSimPrepared` (the same
+    interface: ``case``, ``steps_per_sample``, ``fly_chunk``, ``fly_sample``)."""
+    if getattr(case, "plant", "kernel") == "jsbsim":
+        from flightsim.campaign import jsbsim_flights  # lazy: JSBSim, for its cases only
+
+        return jsbsim_flights.prepare(case)
     params, ap = case.params, case.autopilot
     law = ap.discrete_law()
     if law is None:

@@ -176,12 +176,12 @@ def refly(name: str, argv: list[str]) -> int:
     except SystemExit as exc:
         return 0 if exc.code == 0 else 2
     # lazy: numba
-    from flightsim.campaign.sample import fly_sample, prepare
+    from flightsim.campaign.sample import prepare
 
     case = _case(name)
     disp = _load(case, a.dispersions)
     prep = prepare(case)
-    row, _ = fly_sample(prep, disp, a.seed, a.sample)
+    row, _ = prep.fly_sample(disp, a.seed, a.sample)
     if a.rrd:
         # lazy: the recording imports rerun
         from flightsim.campaign.flights import write_flights

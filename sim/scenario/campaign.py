@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar
 from pathlib import Path
 
 import numpy as np
@@ -156,3 +157,30 @@ class CampaignCase:
             ok &= bool(v <= m.limit)
             margin = min(margin, (m.limit - v) / (abs(m.limit) or 1.0))
         return bool(ok), float(margin if np.isfinite(margin) else 1.0)
+
+
+@dataclass
+class JSBSimCampaignCase(CampaignCase):
+    """A campaign case flown on a stock JSBSim plant (``jsbsim:<stock>``) from Python.
+
+    The same fields as :class:`CampaignCase` (``params`` is None: the aircraft is JSBSim's XML
+    model; ``trim`` is the :class:`~flightsim.jsbsim.stock_start.StockTrim` of the nominal
+    start, plain data that restarts any freshly loaded plant of the model and step; ``dt`` is
+    JSBSim's step), plus:
+
+    Attributes
+    ----------
+    stock : str
+        The stock model (``"X15"``, ``"737"``).
+    fuel_lb : float
+        The tanks' contents at the trim, lb (``mass.fuel`` dispersions need some).
+
+    ``evaluate`` gets ``{"<leg>.<signal>.peak|rms_ref|final": float, "<leg>.completed": bool}``
+    as for the kernel (peaks from the leg's ``t_from``, measured against the ``baseline`` leg).
+    ``flightsim.campaign.jsbsim_flights`` flies it; dispersion targets are those a stock plant
+    takes (``flightsim.campaign.dispersions.JSBSIM_TARGETS``).
+    """
+
+    stock: str = ""
+    fuel_lb: float = 0.0
+    plant: ClassVar[str] = "jsbsim"

@@ -1,0 +1,195 @@
+"""Campaign samples on a stock JSBSim plant, flown from Python with :func:`~flightsim.jsbsim.runner.fly_jsbsim`.
+
+:func:`prepare` turns a :class:`~flightsim.scenario.campaign.JSBSimCampaignCase` into a
+:class:`JSBSimPrepared`, the JSBSim counterpart of :class:`flightsim.campaign.sample.Prepared`
+with the interface the engine uses (``case``, ``steps_per_sample``, ``fly_chunk``,
+``fly_sample``, ``sample_flights``). A sample draws its parameters from
+``default_rng([S, k, 0])`` (:meth:`Dispersions.sample`) and its measurement noise from
+``default_rng([S, k, 1])`` (one row per control frame, the same for every leg), and flies
+every leg, the baseline first, on a stock plant restarted at the nominal
+:class:`~flightsim.jsbsim.stock_start.StockTrim` with the sample's disturbance:
+
+* ``computation.delay``: the law's output held that many extra control periods
+  (:class:`~flightsim.jsbsim.dispersed.DelayedAutopilot`), on top of JSBSim's own frame;
+* ``sensor.<m>.bias|noise_std``: added to the measurements the law sees (:class:`SensedLaw`);
+* ``initial.beta|phi|p|r``, ``wind.*``, ``mass.fuel``: :meth:`StockTrim.disturbed`.
+
+Each sample flies on a freshly loaded plant (a load is a small fraction of a sample's
+flights): a JSBSim model restarted at its initial conditions keeps traces of the flight
+before (its clock, FCS filter states; about 1e-11 relative in the next flight's state), so a
+plant reused across samples would make a row depend on the samples flown before it on that
+worker. A fresh plant makes sample k the same bits wherever it is flown.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from flightsim.autopilots.base import Autopilot
+from flightsim.closedloop import metrics as mt
+from flightsim.jsbsim.dispersed import DelayedAutopilot
+from flightsim.jsbsim.runner import fly_jsbsim
+from flightsim.jsbsim.stock import stock_plant
+
+
+class SensedLaw(Autopilot):
+    """A law whose measurements carry per-frame errors ``NZ`` (bias plus noise, one row per frame)."""
+
+    def __init__(self, inner: Autopilot, NZ: np.ndarray):
+        super().__init__(inner.measurements, inner.commands, inner.effectors, inner.rate_hz,
+                         name=f"{inner.name}+sensors")
+        self.inner, self.NZ = inner, np.asarray(NZ, dtype=float)
+        self._f = 0
+
+    def reset(self, operating_point) -> None:
+        """Reset the inner law and the frame counter."""
+        self.inner.reset(operating_point)
+        self._f = 0
+
+    def update(self, t: float, measurements: np.ndarray, commands: np.ndarray) -> np.ndarray:
+        """The inner law on the measurements plus this frame's errors."""
+        row = self.NZ[min(self._f, self.NZ.shape[0] - 1)]
+        self._f += 1
+        return self.inner.update(t, np.asarray(measurements, dtype=float) + row, commands)
+
+
+@dataclass
+class JSBSimSample:
+    """A drawn sample, ready to fly: the trim's disturbance, whole extra periods, sensor errors."""
+
+    disturbance: dict
+    delay_periods: int
+    NZ: np.ndarray
+
+
+def _frames(case) -> int:
+    return int(math.ceil(case.duration / case.autopilot.dt - 1e-9)) + 1
+
+
+@dataclass
+class JSBSimPrepared:
+    """A JSBSim campaign case, resolved (see the module docstring)."""
+
+    case: object
+    order: list  # leg indices, the baseline first
+    steps: int  # JSBSim steps per leg
+
+    @property
+    def steps_per_sample(self) -> int:
+        return self.steps * len(self.case.legs)
+
+    def inputs(self, disp, seed: int, k: int, x: dict | None = None) -> JSBSimSample:
+        """Sample ``k``'s disturbance, delay and sensor errors (``x``: its drawn values)."""
+        case = self.case
+        x = disp.sample(seed, k) if x is None else x
+        meas = list(case.autopilot.measurements)
+        period = case.autopilot.dt
+        bias, std = np.zeros(len(meas)), np.zeros(len(meas))
+        dist = {"beta": 0.0, "phi": 0.0, "p": 0.0, "r": 0.0}
+        wind = [0.0, 0.0, 0.0]
+        fuel = 0.0
+        periods = 0
+        for d in disp.items:
+            v = x[d.column]
+            p = d.target.split(".")
+            if p[0] == "computation":
+                w = v if d.unit == "frames" else v / period  # whole: the loader checked every draw
+                periods = int(min(max(round(w), 0), _frames(case)))
+            elif p[0] == "sensor":
+                j = meas.index(p[1])
+                if p[2] == "bias":
+                    bias[j] = v
+                else:
+                    std[j] = abs(v)
+            elif p[0] == "initial":
+                dist[p[1]] += v
+            elif p[0] == "wind":
+                wind[("north", "east", "down").index(p[1])] += v
+            elif d.target == "mass.fuel":
+                fuel += v * case.fuel_lb if d.mode == "relative" else v
+        rng = np.random.default_rng([int(seed), int(k), 1])
+        NZ = bias + std * rng.standard_normal((_frames(case), len(meas)))
+        dist.update(wind_ned=tuple(wind), fuel_lb=max(fuel, -case.fuel_lb))  # no more than the tanks hold
+        return JSBSimSample(dist, periods, NZ)
+
+    def flights(self, disp, seed: int, k: int) -> tuple[dict, dict]:
+        """``(drawn x, {leg: Flight})`` of sample ``k``, on a freshly loaded plant."""
+        case = self.case
+        x = disp.sample(seed, k)
+        si = self.inputs(disp, seed, k, x)
+        plant = stock_plant(case.stock, case.dt)
+        try:
+            tp = dataclasses.replace(case.trim, plant_id=id(plant), disturbance={}).disturbed(**si.disturbance)
+            law = DelayedAutopilot(SensedLaw(case.autopilot, si.NZ), si.delay_periods)
+            out = {}
+            for li in self.order:
+                leg = case.legs[li]
+                out[leg.name] = fly_jsbsim(plant, tp, law, leg.commands, case.duration, signals=case.signals,
+                                           sensor_errors=False)
+        finally:
+            plant.close()
+        return x, {leg.name: out[leg.name] for leg in case.legs}
+
+    def stats(self, flights: dict) -> dict:
+        """``{"<leg>.<signal>.peak|rms_ref|final": float, "<leg>.completed": bool}``: each monitored
+        signal's perturbation (minus the baseline leg's, step by step, when the case has one)."""
+        case = self.case
+        base = flights.get(case.baseline) if case.baseline else None
+        s = {}
+        for leg in case.legs:
+            f = flights[leg.name]
+            s[f"{leg.name}.completed"] = bool(f.completed)
+            against = base if base is not None and leg.name != case.baseline else None
+            ok = bool(f.completed) and (against is None or bool(against.completed))
+            n = len(f.t) if against is None else min(len(f.t), len(against.t))
+            for name in leg.monitor:
+                if not ok:
+                    for st in ("peak", "rms_ref", "final"):
+                        s[f"{leg.name}.{name}.{st}"] = math.nan
+                    continue
+                y = f.response(name)[:n]
+                if against is not None:
+                    y = y - against.response(name)[:n]
+                ref = np.zeros(n)
+                if name in leg.reference:
+                    r = np.asarray(leg.reference[name], dtype=float)[:n]
+                    ref[:len(r)] = r
+                s[f"{leg.name}.{name}.peak"] = mt.peak_abs(f.t[:n], y, leg.t_from)
+                s[f"{leg.name}.{name}.rms_ref"] = float(np.sqrt(np.mean((y - ref) ** 2)))
+                s[f"{leg.name}.{name}.final"] = float(y[-1])
+        return s
+
+    def row(self, k: int, x: dict, flights: dict) -> dict:
+        """The row of ``samples.parquet`` (the same columns as a kernel case's)."""
+        case = self.case
+        values = case.evaluate(self.stats(flights))
+        passed, margin = case.judge(values)
+        stops = [f"{name}: {f.reason.split(':')[0]}" for name, f in flights.items() if not f.completed]
+        return {"sample": int(k), **{c: float(v) for c, v in x.items()},
+                **{m.name: (bool(values[m.name]) if m.kind == "true" else float(values[m.name]))
+                   for m in case.metrics},
+                "margin": margin, "passed": passed, "stop_reason": "; ".join(stops) or "completed"}
+
+    def fly_sample(self, disp, seed: int, k: int, log: bool = False) -> tuple[dict, dict]:
+        """Sample ``k``: ``(row, {leg: Flight})`` (the flights are always logged)."""
+        x, flights = self.flights(disp, seed, k)
+        return self.row(k, x, flights), flights
+
+    def fly_chunk(self, disp, seed: int, first: int, last: int) -> list[dict]:
+        """The rows of samples ``first .. last-1``, each flown as it would be alone."""
+        return [self.fly_sample(disp, seed, k)[0] for k in range(first, last)]
+
+    def sample_flights(self, disp, seed: int, k: int) -> list:
+        """``[(leg name, Flight)]`` of sample ``k``, for a recording."""
+        return list(self.fly_sample(disp, seed, k)[1].items())
+
+
+def prepare(case) -> JSBSimPrepared:
+    """Resolve a JSBSim campaign case (nothing is loaded here: each sample loads its plant)."""
+    names = [leg.name for leg in case.legs]
+    b = None if case.baseline is None else names.index(case.baseline)
+    order = ([] if b is None else [b]) + [i for i in range(len(names)) if i != b]
+    return JSBSimPrepared(case, order, int(math.ceil(case.duration / case.dt - 1e-9)))
