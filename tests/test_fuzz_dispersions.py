@@ -62,8 +62,11 @@ def _one(corpus, index: int, by_value: bool, rnd: random.Random) -> None:
             assert path.name in msg, f"the message does not name the file: {msg}"
             return
         for k in (0, 1):
-            si = sp.apply(prep, disp, disp.sample(0, k))
-            sp.random_inputs(prep, si, 0, k)
+            if isinstance(prep, sp.Prepared):
+                si = sp.apply(prep, disp, disp.sample(0, k))
+                sp.random_inputs(prep, si, 0, k)
+            else:  # a stock JSBSim case: the draws turned into its trim's disturbance, delay and noise
+                prep.inputs(disp, 0, k)
 
 
 _CASES = dict(index=st.integers(0, 10**6), by_value=st.booleans(),
