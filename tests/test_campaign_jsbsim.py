@@ -200,13 +200,14 @@ def test_the_cli_campaign_refly_and_replay(tmp_path):
     assert f.returncode in (0, 1), f.stderr
     assert report.same_rows([json.loads(f.stdout)], [rows[k]])
     rrd = [p for p in s["recording"] if p.endswith("beta_step.rrd")][0]
-    rp = subprocess.run([exe, "replay", rrd, "--no-rrd"], capture_output=True, text=True, env=env, timeout=600)
+    rp = subprocess.run([exe, "replay", rrd, "--no-rrd"], capture_output=True, text=True, env=env,
+                        timeout=600)
     assert rp.returncode == 0 and "bit-for-bit identical" in rp.stdout, rp.stdout + rp.stderr
 
 
 def test_an_aero_target_exits_2_with_one_line(tmp_path):
-    p = _file(tmp_path, '[[dispersion]]\ntarget = "aero.Cn.beta"\ndistribution = "normal"\nmode = "relative"\n'
-                        'std = 0.1\nassumed = "test"\n')
+    p = _file(tmp_path, '[[dispersion]]\ntarget = "aero.Cn.beta"\ndistribution = "normal"\n'
+                        'mode = "relative"\nstd = 0.1\nassumed = "test"\n')
     r = subprocess.run([shutil.which("flightsim"), "campaign", NAME, "-n", "2", "--dispersions", str(p),
                         "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=600,
                        env={**os.environ, "CI": "true"})

@@ -13,10 +13,11 @@ A dispersion file is TOML (``format = "flightsim-dispersions-1"``)::
 
     [[dispersion]]
     target = "aero.Cn.beta"           # what is varied (see TARGETS)
-    distribution = "normal"           # normal | uniform | truncnormal | constant
+    distribution = "normal"           # normal | uniform | truncnormal | constant | integer
     mode = "relative"                 # relative: nominal * (1 + x); absolute: nominal + x
     std = 0.10                        # normal: mean (default 0), std; uniform: low, high;
-                                      # truncnormal: mean, std, low, high; constant: value
+                                      # truncnormal: mean, std, low, high; constant: value;
+                                      # integer: low, high (whole, each equally likely)
     unit = "1"                        # of x (absolute mode): deg, rad, deg/s, s, frames, ft, ...
     source = "..."                    # or: assumed = "the reason"
 
@@ -36,6 +37,10 @@ Targets (``target``):
 * ``initial.<p|q|r|phi|theta|psi|alpha|beta|V|altitude>``: offsets from trim (absolute);
 * ``wind.north|east|down`` (ft/s, steady, absolute);
 * ``turbulence.sigma`` (ft/s), ``turbulence.length`` (ft; relative or absolute).
+
+A case on a stock JSBSim plant (:func:`is_jsbsim`) takes only :data:`JSBSIM_TARGETS`
+(``mass.fuel`` in lb or relative to the load; a computation delay whose every draw is whole
+control periods); any other target is an error saying why (the model lives in its XML files).
 
 Sample ``k`` of seed ``S`` draws its parameters, in file order, from
 ``numpy.random.default_rng([S, k, 0])`` and its flights' random inputs (noise, gusts) from

@@ -1,4 +1,4 @@
-"""Campaign samples on a stock JSBSim plant, flown from Python with :func:`~flightsim.jsbsim.runner.fly_jsbsim`.
+"""Campaign samples on a stock JSBSim plant, flown from Python (:func:`flightsim.jsbsim.runner.fly_jsbsim`).
 
 :func:`prepare` turns a :class:`~flightsim.scenario.campaign.JSBSimCampaignCase` into a
 :class:`JSBSimPrepared`, the JSBSim counterpart of :class:`flightsim.campaign.sample.Prepared`
@@ -122,7 +122,8 @@ class JSBSimPrepared:
         si = self.inputs(disp, seed, k, x)
         plant = stock_plant(case.stock, case.dt)
         try:
-            tp = dataclasses.replace(case.trim, plant_id=id(plant), disturbance={}).disturbed(**si.disturbance)
+            tp = dataclasses.replace(case.trim, plant_id=id(plant), disturbance={})
+            tp = tp.disturbed(**si.disturbance)
             law = DelayedAutopilot(SensedLaw(case.autopilot, si.NZ), si.delay_periods)
             out = {}
             for li in self.order:

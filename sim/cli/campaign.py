@@ -7,6 +7,8 @@ Prints the pass probability with its 95 % Clopper-Pearson interval, each metric'
 distribution, the worst samples and what drives the failures; writes ``samples.parquet``,
 ``summary.json`` and PNGs to ``--out`` (default ``runs/campaign-NAME``). Exit 0 when every
 sample passed, 1 when some did not, 2 on bad input (a dispersion file that fails its checks).
+A scenario on a stock JSBSim plant (``jsbsim-*``) flies on JSBSim
+(:mod:`flightsim.campaign.jsbsim_flights`, through the same ``prepare``).
 
 :func:`refly` is ``flightsim fly NAME --seed S --sample K [--dispersions FILE]``: one sample
 flown alone, the same bits as its row.
@@ -200,9 +202,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``campaign`` to a ``flightsim`` subparsers object."""
     p = subparsers.add_parser(
         "campaign", help="fly a scenario's law on N dispersed aircraft (Dask): pass probability, drivers",
-        description="Fly N dispersed copies of a scenario's closed loop with its designed law; print the "
+        description="Fly N dispersed copies of a scenario's closed loop with its designed law (in a "
+                    "compiled kernel; the jsbsim-* scenarios on JSBSim, sample by sample); print the "
                     "pass probability (95 % Clopper-Pearson), metric distributions, worst samples and "
-                    "the parameters that drive the failures. Exit 0 when all passed, 1 when not.")
+                    "the parameters that drive the failures. Exit 0 when all passed, 1 when not, 2 on "
+                    "bad input (a target a stock JSBSim plant cannot take, ...).")
     p.add_argument("name", help="scenario name")
     p.add_argument("--dispersions", metavar="FILE", help="dispersion file (default: the scenario's own)")
     p.add_argument("-n", type=_positive_int, default=100, help="number of samples (default 100)")
