@@ -76,6 +76,8 @@ class JSBSimPrepared:
     case: object
     order: list  # leg indices, the baseline first
     steps: int  # JSBSim steps per leg
+    #: samples per Dask task by default (samples fly one by one from Python: small chunks spread them)
+    chunk_default: int = 5
 
     @property
     def steps_per_sample(self) -> int:

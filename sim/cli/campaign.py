@@ -48,6 +48,15 @@ def _load(case, path):
         raise CliError(str(exc)) from None
 
 
+def _chunk(prep) -> int:
+    """The default samples per Dask task: the kernel's, or the prepared case's own (a JSBSim case
+    flies its samples one by one from Python: smaller chunks keep every worker busy)."""
+    # lazy: the campaign package imports numba
+    from flightsim.campaign import engine
+
+    return int(getattr(prep, "chunk_default", engine.CHUNK_DEFAULT))
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -69,7 +78,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/campaign-{case.scenario}")
     try:
         r = engine.run(prep, disp, args.n, args.seed, out, workers=args.workers, scheduler=args.scheduler,
-                       resume=args.resume, chunk=args.chunk)
+                       resume=args.resume, chunk=args.chunk or _chunk(prep))
     except engine.CampaignError as exc:
         raise CliError(str(exc)) from None
     except KeyboardInterrupt as exc:  # the finished chunks stay; one line says how to complete them
@@ -131,7 +140,7 @@ def validate_campaigns(args: argparse.Namespace) -> int:
         prep = prepare(case)
         try:
             r = engine.run(prep, disp, args.n, args.seed, base / name, workers=args.workers,
-                           scheduler=args.scheduler)
+                           scheduler=args.scheduler, chunk=_chunk(prep))
         except (engine.CampaignError, OSError) as exc:
             errors[name] = f"{type(exc).__name__}: {exc}"
             continue
@@ -215,7 +224,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:PORT")
     p.add_argument("--out", metavar="DIR", help="output folder (default runs/campaign-NAME)")
     p.add_argument("--resume", action="store_true", help="fly only the chunks --out does not hold yet")
-    p.add_argument("--chunk", type=_positive_int, default=50, help="samples per Dask task (default 50)")
+    p.add_argument("--chunk", type=_positive_int, default=None,
+                   help="samples per Dask task (default 50; 5 for a scenario flown on JSBSim)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--no-png", action="store_true", help="no PNG summaries")
     p.add_argument("--record-worst", type=int, default=2, metavar="M",
