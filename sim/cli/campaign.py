@@ -7,6 +7,8 @@ Prints the pass probability with its 95 % Clopper-Pearson interval, each metric'
 distribution, the worst samples and what drives the failures; writes ``samples.parquet``,
 ``summary.json`` and PNGs to ``--out`` (default ``runs/campaign-NAME``). Exit 0 when every
 sample passed, 1 when some did not, 2 on bad input (a dispersion file that fails its checks).
+A scenario on a stock JSBSim plant (``jsbsim-*``) flies on JSBSim
+(:mod:`flightsim.campaign.jsbsim_flights`, through the same ``prepare``).
 
 :func:`refly` is ``flightsim fly NAME --seed S --sample K [--dispersions FILE]``: one sample
 flown alone, the same bits as its row.
@@ -46,6 +48,15 @@ def _load(case, path):
         raise CliError(str(exc)) from None
 
 
+def _chunk(prep) -> int:
+    """The default samples per Dask task: the kernel's, or the prepared case's own (a JSBSim case
+    flies its samples one by one from Python: smaller chunks keep every worker busy)."""
+    # lazy: the campaign package imports numba
+    from flightsim.campaign import engine
+
+    return int(getattr(prep, "chunk_default", engine.CHUNK_DEFAULT))
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -67,7 +78,7 @@ def _cmd_campaign(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/campaign-{case.scenario}")
     try:
         r = engine.run(prep, disp, args.n, args.seed, out, workers=args.workers, scheduler=args.scheduler,
-                       resume=args.resume, chunk=args.chunk)
+                       resume=args.resume, chunk=args.chunk or _chunk(prep))
     except engine.CampaignError as exc:
         raise CliError(str(exc)) from None
     except KeyboardInterrupt as exc:  # the finished chunks stay; one line says how to complete them
@@ -129,7 +140,7 @@ def validate_campaigns(args: argparse.Namespace) -> int:
         prep = prepare(case)
         try:
             r = engine.run(prep, disp, args.n, args.seed, base / name, workers=args.workers,
-                           scheduler=args.scheduler)
+                           scheduler=args.scheduler, chunk=_chunk(prep))
         except (engine.CampaignError, OSError) as exc:
             errors[name] = f"{type(exc).__name__}: {exc}"
             continue
@@ -176,12 +187,12 @@ def refly(name: str, argv: list[str]) -> int:
     except SystemExit as exc:
         return 0 if exc.code == 0 else 2
     # lazy: numba
-    from flightsim.campaign.sample import fly_sample, prepare
+    from flightsim.campaign.sample import prepare
 
     case = _case(name)
     disp = _load(case, a.dispersions)
     prep = prepare(case)
-    row, _ = fly_sample(prep, disp, a.seed, a.sample)
+    row, _ = prep.fly_sample(disp, a.seed, a.sample)
     if a.rrd:
         # lazy: the recording imports rerun
         from flightsim.campaign.flights import write_flights
@@ -200,9 +211,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``campaign`` to a ``flightsim`` subparsers object."""
     p = subparsers.add_parser(
         "campaign", help="fly a scenario's law on N dispersed aircraft (Dask): pass probability, drivers",
-        description="Fly N dispersed copies of a scenario's closed loop with its designed law; print the "
+        description="Fly N dispersed copies of a scenario's closed loop with its designed law (in a "
+                    "compiled kernel; the jsbsim-* scenarios on JSBSim, sample by sample); print the "
                     "pass probability (95 % Clopper-Pearson), metric distributions, worst samples and "
-                    "the parameters that drive the failures. Exit 0 when all passed, 1 when not.")
+                    "the parameters that drive the failures. Exit 0 when all passed, 1 when not, 2 on "
+                    "bad input (a target a stock JSBSim plant cannot take, ...).")
     p.add_argument("name", help="scenario name")
     p.add_argument("--dispersions", metavar="FILE", help="dispersion file (default: the scenario's own)")
     p.add_argument("-n", type=_positive_int, default=100, help="number of samples (default 100)")
@@ -211,7 +224,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:PORT")
     p.add_argument("--out", metavar="DIR", help="output folder (default runs/campaign-NAME)")
     p.add_argument("--resume", action="store_true", help="fly only the chunks --out does not hold yet")
-    p.add_argument("--chunk", type=_positive_int, default=50, help="samples per Dask task (default 50)")
+    p.add_argument("--chunk", type=_positive_int, default=None,
+                   help="samples per Dask task (default 50; 5 for a scenario flown on JSBSim)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--no-png", action="store_true", help="no PNG summaries")
     p.add_argument("--record-worst", type=int, default=2, metavar="M",
