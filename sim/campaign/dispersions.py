@@ -155,6 +155,11 @@ def _number(path, where, key, v) -> float:
     return float(v)
 
 
+def _shown(v) -> str:
+    """A value for a message: a string quoted, anything else described (a list, a table, ...)."""
+    return repr(v) if isinstance(v, str) and len(v) <= 80 else V.describe(v)
+
+
 def _text(v) -> bool:
     return isinstance(v, str) and bool(v.strip())
 
@@ -329,10 +334,10 @@ def _from_dict(raw: dict, case, path: Path) -> Dispersions:
         if k not in allowed_top:
             _fail(path, k, f"unknown key; expected {', '.join(sorted(allowed_top))}")
     if raw.get("format") != FORMAT:
-        _fail(path, "format", f"expected {FORMAT!r}, got {V.describe(raw.get('format'))}")
+        _fail(path, "format", f"expected {FORMAT!r}, got {_shown(raw.get('format'))}")
     scen = raw.get("scenario")
     if scen != case.scenario:
-        _fail(path, "scenario", f"the file is for {V.describe(scen)}, the campaign flies {case.scenario!r}")
+        _fail(path, "scenario", f"the file is for {_shown(scen)}, the campaign flies {case.scenario!r}")
     turb = raw.get("turbulence")
     if turb is not None:
         if not isinstance(turb, dict):
