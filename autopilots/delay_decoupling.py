@@ -50,6 +50,7 @@ import numpy as np
 import scipy.linalg
 from flightsim.autopilots import falb_wolovich as fw
 from flightsim.autopilots import margins as mg
+from flightsim.autopilots.threads import one_blas_thread
 
 __all__ = ["Candidate", "DelayDecoupling", "INTEGRAL_GRID", "IntegralDecoupling", "LoopMargins",
            "augment_with_delay",
@@ -445,7 +446,8 @@ def _zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n], M[:n, n:] = A * h, B * h
-    E = scipy.linalg.expm(M)
+    with one_blas_thread():  # bits independent of BLAS's threads (autopilots/threads.py)
+        E = scipy.linalg.expm(M)
     return E[:n, :n], E[:n, n:]
 
 

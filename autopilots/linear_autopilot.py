@@ -25,6 +25,7 @@ from collections.abc import Sequence
 import control as ct
 import numpy as np
 from flightsim.autopilots.base import Autopilot, AutopilotError, DiscreteLaw, OperatingPoint, check_rate
+from flightsim.autopilots.threads import one_blas_thread
 
 #: discretization methods of :class:`LinearAutopilot` (``"bilinear"`` is Tustin's)
 METHODS = ("zoh", "tustin")
@@ -117,7 +118,8 @@ class LinearAutopilot(Autopilot):
             wp = None if prewarp_hz is None else 2.0 * math.pi * prewarp_hz
             if wp is not None and method != "tustin":
                 raise AutopilotError("prewarp_hz: only Tustin's method prewarps")
-            dsys = sys.sample(1.0 / rate_hz, method=method, prewarp_frequency=wp)
+            with one_blas_thread():  # the law's bits must not hang on BLAS's threads (see threads.py)
+                dsys = sys.sample(1.0 / rate_hz, method=method, prewarp_frequency=wp)
             self.method = method
         else:
             if sys.dt is True:

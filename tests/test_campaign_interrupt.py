@@ -62,9 +62,7 @@ def test_ctrl_c_keeps_finished_chunks_and_resume_completes_the_same_table(tmp_pa
     assert r.returncode in (0, 1), r.stderr
     rows = report.table_rows(out / "samples.parquet")
     assert [x["sample"] for x in rows] == list(range(30))
-    # the whole campaign, uninterrupted, from the command line too: the command line runs BLAS on
-    # one thread (cli.main.one_blas_thread), and the design's last bits depend on BLAS's threads,
-    # so an in-process flight of this test's (threaded) design is not the reference
+    # the whole campaign, uninterrupted, from the command line too, in one chunk
     whole = tmp_path / "whole"
     uninterrupted = [_exe(), "campaign", NAME, "--dispersions", str(disp_file), "-n", "30", "--chunk", "30",
                      "--workers", "1", "--seed", "4", "--out", str(whole), "--no-png", "--record-worst", "0"]

@@ -10,6 +10,7 @@ import control as ct
 import numpy as np
 import scipy.linalg
 from flightsim.autopilots.base import Autopilot, OperatingPoint
+from flightsim.autopilots.threads import one_blas_thread
 from flightsim.closedloop.kernels import Law, SampledPlant, affine_row, law_step
 from flightsim.closedloop.preflight import FlightError
 from flightsim.closedloop.records import LinearPrediction
@@ -35,7 +36,8 @@ def _sampled(sys: ct.StateSpace, dt: float) -> tuple[np.ndarray, np.ndarray]:
     Mx = np.zeros((n + m, n + m))
     Mx[:n, :n] = A * dt
     Mx[:n, n:] = B * dt
-    E = scipy.linalg.expm(Mx)
+    with one_blas_thread():  # bits independent of BLAS's threads (autopilots/threads.py)
+        E = scipy.linalg.expm(Mx)
     return E[:n, :n], E[:n, n:]
 
 
