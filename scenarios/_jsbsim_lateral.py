@@ -18,10 +18,12 @@ its condition, the closed-loop roots and the limits. What each run does:
    each channel gets two roots and a unit steady-state gain.
 4. Fly 1 deg phi and beta steps on JSBSim (each command one JSBSim frame late, the law at
    200 Hz with a zero-order hold), with the linear prediction of the full linearization.
-5. Fly a small dispersed campaign on JSBSim (:mod:`flightsim.jsbsim.dispersed`: delay,
-   initial offsets, wind, fuel) and report its pass probability. Each sample flies the two
-   steps and a flight without a command under the same disturbance; a step's interaction
-   is the peak of its off-axis response minus that flight's (what the step causes).
+5. Fly a small dispersed campaign on JSBSim: the first samples of ``flightsim campaign``'s
+   (:meth:`JSBSimLateralDecoupling.campaign_case`, the scenario's default dispersion file,
+   seed 0; :mod:`flightsim.campaign.jsbsim_flights`), and report its pass probability. Each
+   sample flies the two steps and a flight without a command under the same disturbance; a
+   step's interaction is the peak of its off-axis response minus that flight's (what the
+   step causes).
 """
 
 from __future__ import annotations
@@ -62,32 +64,10 @@ T_STEP = 1.0
 LINEARIZATION_LIMIT = 1e-4
 
 
-def campaign_judge(limits: dict, amplitude: float, t_step: float):
-    """``judge(flights) -> (passed, values)`` of a campaign sample: the off-axis response each step
-    causes (its flight minus the sample's ``hold`` flight, same disturbance and no command),
-    peak over the step."""
-
-    def judge(flights: dict) -> tuple[bool, dict]:
-        hold = flights["hold"]
-        vals = {"hold.completed": bool(hold.completed)}
-        ok = bool(hold.completed)
-        for ch in CHANNELS:
-            f = flights[ch]
-            off = "beta" if ch == "phi" else "phi"
-            n = min(len(f.t), len(hold.t))
-            inter = mt.peak_abs(f.t[:n], f.response(off)[:n] - hold.response(off)[:n], t_step) / amplitude
-            vals[f"{ch}_step.interaction"] = 100 * inter
-            vals[f"{ch}_step.completed"] = bool(f.completed)
-            ok &= bool(f.completed) and inter <= limits["interaction"]
-        return ok, vals
-
-    return judge
-
-
 def campaign_metrics(stats: dict, amplitude: float) -> dict:
     """The metrics of a ``flightsim campaign`` sample from its legs' statistics: each step's
     interaction, the peak of its off-axis response minus the no-command flight's from the step
-    on, in % of the step (as :func:`campaign_judge`), and every flight completed."""
+    on, in % of the step, and every flight completed."""
     vals = {"no_command.completed": bool(stats["no_command.completed"])}
     for ch in CHANNELS:
         off = "beta" if ch == "phi" else "phi"
@@ -110,10 +90,9 @@ class JSBSimLateralDecoupling(Scenario):
     interaction_limit: float = 0.05
     tracking_limit: float = 0.02
     sse_limit: float = 0.02
-    #: campaign: samples (full, quick), flight length, dispersions
+    #: campaign: samples (full, quick), flight length (the dispersions: <module>.dispersions.toml)
     campaign_n: tuple[int, int] = (40, 6)
     campaign_duration: float = 15.0
-    dispersions: dict = {}
     earth = "JSBSim's rotating WGS-84 Earth (its own gravity, its standard atmosphere)"
     atmosphere = "JSBSim's standard atmosphere, calm (the campaign adds a constant wind)"
 
@@ -167,6 +146,10 @@ class JSBSimLateralDecoupling(Scenario):
         bias and noise, initial offsets, wind, fuel; ``<module>.dispersions.toml``)."""
         plant, tp, _, _, _, ap = self.design()
         plant.close()  # every sample loads its own (flightsim.campaign.jsbsim_flights)
+        return self._campaign_case(tp, ap)
+
+    def _campaign_case(self, tp, ap) -> JSBSimCampaignCase:
+        """:meth:`campaign_case` of a design already made (its trim ``tp``, its law ``ap``)."""
         tp = dataclasses.replace(tp, plant_id=0)
         legs = [CampaignLeg("no_command", {}, list(CHANNELS))]
         legs += [CampaignLeg(f"{ch}_step", {ch: Step(AMPLITUDE, T_STEP)}, list(CHANNELS), T_STEP)
@@ -244,7 +227,7 @@ class JSBSimLateralDecoupling(Scenario):
                                   {c: AMPLITUDE for c in CHANNELS}, t_from=T_STEP)
         res.data["interaction_matrix"] = m.to_dict()
         if n_camp:
-            self._campaign(res, plant, tp, ap, n_camp, prog)
+            self._campaign(res, tp, ap, n_camp, prog)
         if options.png_dir is not None:
             self._png(res, flights, options.png_dir)
         res.notes.append("the elevator and throttle stay at trim: sideslip's drag and the bank's lost lift "
@@ -277,33 +260,45 @@ class JSBSimLateralDecoupling(Scenario):
             res.add(f"{pre}.{e}_peak", math.degrees(usage[e].peak), unit="deg",
                     description=f"peak deflection from trim ({100 * usage[e].travel_used:.3g} % of travel)")
 
-    def _campaign(self, res: ScenarioResult, plant, tp, ap, n: int, prog) -> None:
-        # lazy: JSBSim, for these scenarios' runs only
-        from flightsim.jsbsim import dispersed
+    def _campaign(self, res: ScenarioResult, tp, ap, n: int, prog) -> None:
+        """Samples 0 .. n-1 of ``flightsim campaign NAME`` (seed 0, the default dispersion file):
+        the same rows, each flown on its own freshly loaded plant."""
+        # lazy: the campaign machinery, for runs that fly a campaign only
+        from flightsim.analysis.statistics import clopper_pearson
+        from flightsim.campaign import dispersions as dp
+        from flightsim.campaign import jsbsim_flights
 
-        disp = dispersed.Dispersions(**self.dispersions)
-        legs = {"hold": {}, **{ch: {ch: Step(AMPLITUDE, T_STEP)} for ch in CHANNELS}}
-        judge = campaign_judge({"interaction": self.interaction_limit}, AMPLITUDE, T_STEP)
-        out = dispersed.run(plant, tp, ap, legs, self.campaign_duration, judge, disp, n, seed=0,
-                            signals=SIGNALS, progress=prog)
-        res.data["campaign"] = out
-        lo, hi = out["ci95"]
-        res.add("campaign.pass_probability", out["p_pass"], unit="1",
-                description=f"{out['passed']}/{n} dispersed JSBSim samples within the interaction limit, "
-                            f"95 % interval [{lo:.3f}, {hi:.3f}]"
-                            + ("" if out["mass_dispersed"] else "; no mass dispersion (tanks nearly empty)"))
-        worst = {ch: max(s[f"{ch}_step.interaction"] for s in out["samples"]) for ch in CHANNELS}
-        rows = [[f"{k}", f"{v:g}"] for k, v in out["dispersions"].items()]
-        rows += [[f"worst {ch}-step interaction", f"{worst[ch]:.3g} %"] for ch in CHANNELS]
-        for k in range(out["dispersions"]["delay_periods_max"] + 1):
-            sub = [s for s in out["samples"] if s["delay_periods"] == k]
-            if sub:
-                rows.append([f"passed with {k} extra periods of delay ({1000 * k / RATE_HZ:g} ms)",
-                             f"{sum(s['passed'] for s in sub)}/{len(sub)}"])
-        rows += [["pass probability", f"{out['p_pass']:.3f} [{lo:.3f}, {hi:.3f}] ({n} samples, "
-                                      f"{self.campaign_duration:g} s legs)"]]
-        res.tables.append(text_table(["dispersion (sd; delay: max periods)", "value"], rows,
-                                     title="Dispersed JSBSim campaign"))
+        case = self._campaign_case(tp, ap)
+        disp = dp.load(case.default_dispersions, case)
+        prep = jsbsim_flights.prepare(case)
+        rows = []
+        for k in range(n):
+            prog.step(f"campaign sample {k + 1}/{n}")
+            rows.append(prep.fly_sample(disp, 0, k)[0])
+        k_pass = sum(r["passed"] for r in rows)
+        lo, hi = clopper_pearson(k_pass, n)
+        res.data["campaign"] = {"n": n, "passed": k_pass, "p_pass": k_pass / n, "ci95": [lo, hi], "seed": 0,
+                                "dispersions": str(case.default_dispersions.name), "samples": rows}
+        res.add("campaign.pass_probability", k_pass / n, unit="1",
+                description=f"{k_pass}/{n} dispersed JSBSim samples passed (interaction limit, every flight "
+                            f"completed), 95 % interval [{lo:.3f}, {hi:.3f}]; flightsim campaign {self.name} "
+                            "flies the same samples")
+        rows_t = [[d.target, d.describe()] for d in disp.items]
+        rows_t += [[f"worst {ch}-step interaction", f"{max(r[f'{ch}_step.interaction'] for r in rows):.3g} %"]
+                   for ch in CHANNELS]
+        delay = next((d for d in disp.items if d.target == "computation.delay"), None)
+        if delay is not None:  # whole periods (the loader refuses fractions for a stock plant)
+            def periods(r):
+                return round(r["computation.delay"] / (1.0 if delay.unit == "frames" else ap.dt))
+
+            for k in sorted({periods(r) for r in rows}):
+                sub = [r for r in rows if periods(r) == k]
+                rows_t.append([f"passed with {k} extra periods of delay ({1000 * k / RATE_HZ:g} ms)",
+                               f"{sum(r['passed'] for r in sub)}/{len(sub)}"])
+        rows_t += [["pass probability", f"{k_pass / n:.3f} [{lo:.3f}, {hi:.3f}] ({n} samples, "
+                                        f"{self.campaign_duration:g} s legs)"]]
+        res.tables.append(text_table(["dispersion", "value"], rows_t,
+                                     title=f"Dispersed JSBSim campaign ({case.default_dispersions.name})"))
 
     def _png(self, res: ScenarioResult, flights, directory) -> None:
         chans = [angle("phi", "φ"), angle("beta", "β")]

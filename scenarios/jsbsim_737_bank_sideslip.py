@@ -30,9 +30,6 @@ class JSBSim737BankSideslip(JSBSimLateralDecoupling):
     condition = {"speed_ft_s": 750.0, "altitude_ft": 30000.0}
     roots = {"phi": (-0.8, -1.6), "beta": (-0.8 + 1.2j, -0.8 - 1.2j)}
     interaction_limit = 0.02
-    dispersions = {"delay_periods_max": 2, "beta_rad": 0.1 * 0.017453292519943295,
-                   "phi_rad": 0.2 * 0.017453292519943295, "p_rad_s": 0.1 * 0.017453292519943295,
-                   "r_rad_s": 0.1 * 0.017453292519943295, "wind_ft_s": 5.0, "fuel_lb": 3000.0}
     verifies = (
         "That a decoupling law designed from a JSBSim model's own linearization decouples that model.\n"
         "The stock 737 is trimmed by FGTrim and polished to 1e-10, linearized by central differences "

@@ -33,9 +33,6 @@ class JSBSimX15LateralDecoupling(JSBSimLateralDecoupling):
     condition = {"speed_ft_s": 6000.0, "qbar_psf": 200.0, "alpha_guess_deg": 15.0}
     roots = {"phi": (-1.0, -2.0), "beta": (-1.0 + 2.0j, -1.0 - 2.0j)}
     interaction_limit = 0.02
-    dispersions = {"delay_periods_max": 2, "beta_rad": 0.1 * 0.017453292519943295,
-                   "phi_rad": 0.2 * 0.017453292519943295, "p_rad_s": 0.1 * 0.017453292519943295,
-                   "r_rad_s": 0.1 * 0.017453292519943295, "wind_ft_s": 30.0}
     verifies = (
         "That a decoupling law designed from a JSBSim model's own linearization decouples that model.\n"
         "The stock X15 is trimmed by FGTrim and polished to 1e-10, linearized by central differences "

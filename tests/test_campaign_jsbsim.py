@@ -95,6 +95,40 @@ def test_a_frame_of_computation_delay_raises_the_beta_steps_interaction(tmp_path
     assert rows[1]["computation.delay"] == 1.0
 
 
+def _sensors(delay_frames: float, lag_s: float) -> str:
+    body = (f'[[dispersion]]\ntarget = "sensor.delay"\ndistribution = "constant"\nvalue = {delay_frames}\n'
+            'unit = "frames"\nassumed = "test"\n')
+    for m in ("beta", "p", "r", "phi"):
+        body += (f'[[dispersion]]\ntarget = "sensor.{m}.lag"\ndistribution = "constant"\nvalue = {lag_s}\n'
+                 'unit = "s"\nassumed = "test"\n')
+    return body
+
+
+def test_sensor_delay_and_lag_raise_the_beta_steps_interaction_as_the_loop_slows(tmp_path, case, prep):
+    """Sensor delay (whole frames and a fraction) and sensor lag on JSBSim's X15: any of them adds
+    phase lag to the loop, as a computation delay does, so the beta step's interaction grows with
+    it: 0, half a frame, one frame; and a 5 ms lag on every measurement raises it too. The
+    references: a frame of sensor delay is the same loop delay as a frame of computation delay
+    (flown by the other wrapper, DelayedAutopilot; only the command's path differs), so the two
+    interactions agree within 1 %; and the interaction grows linearly with the delay over these
+    frames (0, 1, 2, 3 whole frames: 0.445, 0.994, 1.547, 2.104 %, issue 18's note), so half a
+    frame, interpolated between frames, gives their mean within 2 %. The undelayed, unlagged
+    sample is the nominal one to the bit."""
+    rows = {}
+    for d, lag in ((0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (0.0, 0.005)):
+        disp = dp.load(_file(tmp_path, _sensors(d, lag), f"s{d}-{lag}.toml"), case)
+        rows[d, lag] = prep.fly_sample(disp, 0, 0)[0]
+    nominal = prep.fly_sample(dp.load(_file(tmp_path, _delay(0), "d0.toml"), case), 0, 0)[0]
+    computation = prep.fly_sample(dp.load(_file(tmp_path, _delay(1), "d1.toml"), case), 0, 0)[0]
+    b = {k: r["beta_step.interaction"] for k, r in rows.items()}
+    assert b[0.0, 0.0] == nominal["beta_step.interaction"]
+    assert b[0.0, 0.0] < b[0.5, 0.0] < b[1.0, 0.0]
+    assert b[1.0, 0.0] == pytest.approx(computation["beta_step.interaction"], rel=0.01)
+    assert b[0.5, 0.0] == pytest.approx(0.5 * (b[0.0, 0.0] + b[1.0, 0.0]), rel=0.02)
+    assert b[0.0, 0.005] > 1.2 * b[0.0, 0.0]
+    assert all(r["stop_reason"] == "completed" for r in rows.values())
+
+
 def test_the_delay_is_what_drives_a_small_campaign(tmp_path, case, prep):
     """A delay of 0-3 extra frames and an initial bank offset: report.analyse ranks the delay
     first, with a strongly negative rank correlation with the margin."""
@@ -142,8 +176,10 @@ def test_sensor_errors_are_drawn_from_the_samples_second_stream(tmp_path, case, 
     ('target = "mass.Ixx"\ndistribution = "normal"\nmode = "relative"\nstd = 0.1\n', "mass.Ixx", "XML"),
     ('target = "actuator.rudder.time_constant"\ndistribution = "normal"\nmode = "relative"\nstd = 0.1\n',
      "actuator.rudder.time_constant", "FCS"),
-    ('target = "sensor.delay"\ndistribution = "constant"\nvalue = 1.0\nunit = "frames"\n', "sensor.delay",
-     "lag or delay"),
+    ('target = "initial.alpha"\ndistribution = "normal"\nstd = 0.1\nunit = "deg"\n', "initial.alpha",
+     "beta, phi, p and r"),
+    ('target = "sensor.beta.drift"\ndistribution = "constant"\nvalue = 1.0\nunit = "deg"\n',
+     "sensor.beta.drift", "bias|noise_std|lag"),
     ('target = "mass.fuel"\ndistribution = "normal"\nstd = 100.0\nunit = "lb"\n', "mass.fuel", "6 lb"),
     ('target = "computation.delay"\ndistribution = "uniform"\nlow = 0.0\nhigh = 2.0\nunit = "frames"\n',
      "computation.delay", "whole control periods"),

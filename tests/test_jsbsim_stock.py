@@ -25,7 +25,8 @@ import pytest
 os.environ.setdefault("JSBSIM_DEBUG", "0")
 
 import control as ct  # noqa: E402
-from flightsim.jsbsim.dispersed import DelayedAutopilot  # noqa: E402
+from flightsim.autopilots.base import Autopilot  # noqa: E402
+from flightsim.jsbsim.dispersed import DelayedAutopilot, SensedLaw, lag_gain  # noqa: E402
 from flightsim.jsbsim.plant import JSBSimPlantError  # noqa: E402
 from flightsim.jsbsim.stock import stock_plant  # noqa: E402
 from flightsim.jsbsim.stock_linear import lateral_model, linearize_stock  # noqa: E402
@@ -173,6 +174,55 @@ def test_delayed_autopilot_returns_its_output_k_periods_late():
     outs = [float(ap.update(0.01 * k, np.array([float(k)]), np.array([0.0]))[0]) for k in range(5)]
     direct = [float(inner.update(0.0, np.array([float(k)]), np.array([0.0]))[0]) for k in range(5)]
     assert outs == [0.0, 0.0, *direct[:3]]
+
+
+class _Probe(Autopilot):
+    """An inner law that records what it is given and commands nothing."""
+
+    def __init__(self, nm: int):
+        super().__init__([f"m{j}" for j in range(nm)], [], ["aileron"], 100.0)
+        self.seen = []
+
+    def reset(self, operating_point) -> None:
+        self.seen = []
+
+    def update(self, t, measurements, commands):
+        self.seen.append(np.array(measurements, dtype=float))
+        return np.zeros(1)
+
+
+def _sensed(law, series):
+    law.reset(None)
+    for k, m in enumerate(series):
+        law.update(0.01 * k, np.atleast_1d(m), np.zeros(0))
+    return np.array(law.inner.seen)
+
+
+def test_sensor_lag_is_the_first_order_lags_step_response():
+    """A unit step from frame 1 through lags of 0.02 s and 0.3 s (T = 0.01 s): the law sees
+    1 - exp(-n T / tau) at frame n, the continuous lag's response (the measurement held over each
+    frame, as the compiled kernel's filter); no lag (gain 1) passes the measurement bit for bit."""
+    tau = np.array([0.02, 0.3, 0.0])
+    law = SensedLaw(_Probe(3), np.zeros((1, 3)), lag_gain(tau, 0.01))
+    steps = [np.zeros(3)] + [np.ones(3)] * 60
+    seen = _sensed(law, steps)
+    n = np.arange(61)
+    for j in range(2):
+        assert np.max(np.abs(seen[:, j] - (1.0 - np.exp(-n * 0.01 / tau[j])))) < 1e-12
+    assert np.array_equal(seen[:, 2], np.array(steps)[:, 2])
+
+
+@pytest.mark.parametrize("delay", [0.0, 1.0, 3.0, 0.4, 2.75])
+def test_sensor_delay_shifts_a_ramp_by_whole_and_fractional_frames(delay):
+    """A ramp m_f = f (plus a constant bias in NZ) reaches the law exactly ``delay`` frames late
+    once the delay line has filled (linear interpolation is exact on a ramp), and as the first
+    frame's value before."""
+    law = SensedLaw(_Probe(1), np.full((1, 1), 0.5), delay_frames=delay)
+    seen = _sensed(law, [float(f) for f in range(20)])[:, 0]
+    f = np.arange(20)
+    full = f >= math.floor(delay) + 1
+    assert np.allclose(seen[full], f[full] - delay + 0.5, rtol=0, atol=1e-12)
+    assert np.all(seen[f < math.floor(delay)] == 0.5)
 
 
 def test_disturbed_start_adds_the_offsets_and_the_wind(b737):

@@ -119,6 +119,12 @@ class Dispersion:
             return f * (a["low"] + float(rng.integers(0, int(a["high"] - a["low"]) + 1)))
         return f * a["value"]
 
+    def describe(self) -> str:
+        """One line, in the file's own terms: ``normal, std 0.1 deg`` (``relative`` when it is)."""
+        args = ", ".join(f"{k} {v:g}" for k, v in self.args.items())
+        unit = "" if self.mode == "relative" or self.unit == "1" else f" {self.unit}"
+        return f"{self.distribution}, {args}{unit}" + (" (relative)" if self.mode == "relative" else "")
+
 
 @dataclass
 class Dispersions:
@@ -165,15 +171,15 @@ def _text(v) -> bool:
 
 
 #: what a stock JSBSim plant takes (its model lives in its XML files; the rest is refused)
-JSBSIM_TARGETS = ("computation.delay, sensor.<measurement>.bias|noise_std, initial.beta|phi|p|r, "
-                  "wind.north|east|down, mass.fuel")
+JSBSIM_TARGETS = ("computation.delay, sensor.<measurement>.bias|noise_std|lag, sensor.delay, "
+                  "initial.beta|phi|p|r, wind.north|east|down, mass.fuel")
 _JSBSIM_WHY = {"aero": "its aerodynamic coefficients and tables live in its XML files",
                "mass": "its mass, inertia and CG live in its XML files (mass.fuel changes the tanks' "
                        "contents)",
                "actuator": "its actuators live in its FCS XML files",
                "engine": "its engines live in its XML files",
                "turbulence": "the campaign does not drive JSBSim's own turbulence models",
-               "sensor": "the JSBSim runner adds measurement bias and noise only (no sensor lag or delay)",
+               "sensor": "sensor targets are sensor.<measurement>.bias|noise_std|lag and sensor.delay",
                "initial": "its trim restarts with offsets of beta, phi, p and r only"}
 #: a stock model whose tanks hold less than this (lb) has no fuel to disperse (the X15 carries 6 lb)
 JSBSIM_FUEL_MIN_LB = 100.0
@@ -189,11 +195,13 @@ def _jsbsim_target(target: str, case) -> tuple[str, tuple[str, ...]]:
     head = parts[0]
     if head == "computation" and parts[1:] == ["delay"]:
         return "delay", ("absolute",)
-    if head == "sensor" and len(parts) == 3 and parts[2] in ("bias", "noise_std"):
+    if head == "sensor" and parts[1:] == ["delay"]:
+        return "delay", ("absolute",)
+    if head == "sensor" and len(parts) == 3 and parts[2] in ("bias", "noise_std", "lag"):
         meas = case.autopilot.measurements
         if parts[1] not in meas:
             raise KeyError(f"the law measures no {parts[1]!r}; it measures {', '.join(meas)}")
-        return f"measurement:{parts[1]}", ("absolute",)
+        return ("time" if parts[2] == "lag" else f"measurement:{parts[1]}"), ("absolute",)
     if head == "initial" and len(parts) == 2 and parts[1] in ("beta", "phi", "p", "r"):
         return _INITIAL[parts[1]], ("absolute",)
     if head == "wind" and len(parts) == 2 and parts[1] in ("north", "east", "down"):

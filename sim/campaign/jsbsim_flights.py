@@ -11,7 +11,8 @@ every leg, the baseline first, on a stock plant restarted at the nominal
 
 * ``computation.delay``: the law's output held that many extra control periods
   (:class:`~flightsim.jsbsim.dispersed.DelayedAutopilot`), on top of JSBSim's own frame;
-* ``sensor.<m>.bias|noise_std``: added to the measurements the law sees (:class:`SensedLaw`);
+* ``sensor.<m>.bias|noise_std|lag``, ``sensor.delay``: the measurements the law sees, with the
+  compiled kernel's sensor model (:class:`~flightsim.jsbsim.dispersed.SensedLaw`);
 * ``initial.beta|phi|p|r``, ``wind.*``, ``mass.fuel``: :meth:`StockTrim.disturbed`.
 
 Each sample flies on a freshly loaded plant (a load is a small fraction of a sample's
@@ -28,41 +29,22 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from flightsim.autopilots.base import Autopilot
 from flightsim.closedloop import metrics as mt
-from flightsim.jsbsim.dispersed import DelayedAutopilot
+from flightsim.jsbsim.dispersed import DelayedAutopilot, SensedLaw, lag_gain
 from flightsim.jsbsim.runner import fly_jsbsim
 from flightsim.jsbsim.stock import stock_plant
 
 
-class SensedLaw(Autopilot):
-    """A law whose measurements carry per-frame errors ``NZ`` (bias plus noise, one row per frame)."""
-
-    def __init__(self, inner: Autopilot, NZ: np.ndarray):
-        super().__init__(inner.measurements, inner.commands, inner.effectors, inner.rate_hz,
-                         name=f"{inner.name}+sensors")
-        self.inner, self.NZ = inner, np.asarray(NZ, dtype=float)
-        self._f = 0
-
-    def reset(self, operating_point) -> None:
-        """Reset the inner law and the frame counter."""
-        self.inner.reset(operating_point)
-        self._f = 0
-
-    def update(self, t: float, measurements: np.ndarray, commands: np.ndarray) -> np.ndarray:
-        """The inner law on the measurements plus this frame's errors."""
-        row = self.NZ[min(self._f, self.NZ.shape[0] - 1)]
-        self._f += 1
-        return self.inner.update(t, np.asarray(measurements, dtype=float) + row, commands)
-
-
 @dataclass
 class JSBSimSample:
-    """A drawn sample, ready to fly: the trim's disturbance, whole extra periods, sensor errors."""
+    """A drawn sample, ready to fly: the trim's disturbance, whole extra periods, sensor errors,
+    the sensors' lag gains and their delay (control frames)."""
 
     disturbance: dict
     delay_periods: int
     NZ: np.ndarray
+    lag_a: np.ndarray
+    sensor_delay_frames: float
 
 
 def _frames(case) -> int:
@@ -89,7 +71,8 @@ class JSBSimPrepared:
         x = disp.sample(seed, k) if x is None else x
         meas = list(case.autopilot.measurements)
         period = case.autopilot.dt
-        bias, std = np.zeros(len(meas)), np.zeros(len(meas))
+        bias, std, lag = np.zeros(len(meas)), np.zeros(len(meas)), np.zeros(len(meas))
+        sdelay = 0.0
         dist = {"beta": 0.0, "phi": 0.0, "p": 0.0, "r": 0.0}
         wind = [0.0, 0.0, 0.0]
         fuel = 0.0
@@ -101,11 +84,17 @@ class JSBSimPrepared:
                 w = v if d.unit == "frames" else v / period  # whole: the loader checked every draw
                 periods = int(min(max(round(w), 0), _frames(case)))
             elif p[0] == "sensor":
+                if p[1] == "delay":  # at most the flight, as the kernel's
+                    w = v if d.unit == "frames" else v / period
+                    sdelay = min(max(w, 0.0), float(_frames(case)))
+                    continue
                 j = meas.index(p[1])
                 if p[2] == "bias":
                     bias[j] = v
-                else:
+                elif p[2] == "noise_std":
                     std[j] = abs(v)
+                else:
+                    lag[j] = max(v, 0.0)
             elif p[0] == "initial":
                 dist[p[1]] += v
             elif p[0] == "wind":
@@ -115,7 +104,7 @@ class JSBSimPrepared:
         rng = np.random.default_rng([int(seed), int(k), 1])
         NZ = bias + std * rng.standard_normal((_frames(case), len(meas)))
         dist.update(wind_ned=tuple(wind), fuel_lb=max(fuel, -case.fuel_lb))  # no more than the tanks hold
-        return JSBSimSample(dist, periods, NZ)
+        return JSBSimSample(dist, periods, NZ, lag_gain(lag, period), sdelay)
 
     def flights(self, disp, seed: int, k: int) -> tuple[dict, dict]:
         """``(drawn x, {leg: Flight})`` of sample ``k``, on a freshly loaded plant."""
@@ -126,7 +115,8 @@ class JSBSimPrepared:
         try:
             tp = dataclasses.replace(case.trim, plant_id=id(plant), disturbance={})
             tp = tp.disturbed(**si.disturbance)
-            law = DelayedAutopilot(SensedLaw(case.autopilot, si.NZ), si.delay_periods)
+            law = DelayedAutopilot(SensedLaw(case.autopilot, si.NZ, si.lag_a, si.sensor_delay_frames),
+                                   si.delay_periods)
             out = {}
             for li in self.order:
                 leg = case.legs[li]

@@ -1,35 +1,28 @@
-"""A small dispersed campaign on a stock JSBSim plant: pass probability with dispersions JSBSim takes.
+"""A law with the disturbances a stock JSBSim plant can be given from outside its files.
 
-The campaign engine (:mod:`flightsim.campaign`) flies flightsim's own equations in a
-compiled kernel; it cannot drive a JSBSim plant. This flies a scenario's law on a
-:class:`~flightsim.jsbsim.plant.JSBSimPlant` sample by sample, from Python, with the
-dispersions a stock JSBSim model can be given from outside its files:
+A stock model's aerodynamics, mass properties, FCS and engines live in its XML files; what a
+campaign (:mod:`flightsim.campaign.jsbsim_flights`) can still disperse sits between the plant
+and the law, so it is built here as wrappers of the law:
 
-* **command delay**: the law's outputs held 0 .. ``delay_periods_max`` extra control
-  periods (:class:`DelayedAutopilot`), on top of JSBSim's own frame;
-* **initial offsets** of beta, phi (normal, rad) and body p, r (normal, rad/s) from the
-  trim (:meth:`flightsim.jsbsim.stock_start.StockTrim.disturbed`);
-* **wind**: a constant horizontal wind (normal north and east components, ft/s), present
-  from the start (the aircraft starts at its trim's motion over the ground);
-* **mass**: fuel added to or taken from the tanks (normal, lb; none for a model whose
-  tanks are nearly empty, such as the X15's 6 lb).
+* :class:`DelayedAutopilot`: the law's outputs reach the effectors whole control periods late
+  (on top of JSBSim's own frame);
+* :class:`SensedLaw`: the law sees its measurements with per-frame errors (bias plus noise),
+  each through a first-order lag sampled at the control rate, and all of them a delay late
+  (whole frames from a FIFO, a fraction by linear interpolation between frames).
 
-Each sample draws from ``numpy.random.default_rng([seed, k])``: sample k is the same
-whatever the number of samples. The pass probability has its Clopper-Pearson interval
-(:func:`flightsim.analysis.statistics.clopper_pearson`).
+The sensor model is the compiled campaign kernel's (:func:`flightsim.campaign.kernel.fly_leg`),
+term for term: the error is added first, the lag filters ``mf += a (m - mf)`` (``mf = m`` at
+the first frame), and the delayed value is ``(1 - sf) mf[f - sw] + sf mf[f - sw - 1]``, the
+frames before the first held at the first.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
+import math
 
 import numpy as np
-from flightsim.analysis.statistics import clopper_pearson
 from flightsim.autopilots.base import Autopilot
-from flightsim.jsbsim.plant import JSBSimPlant, JSBSimPlantError
-from flightsim.jsbsim.runner import fly_jsbsim
-from flightsim.jsbsim.stock_start import StockTrim, tank_properties
+from flightsim.jsbsim.plant import JSBSimPlantError
 
 
 class DelayedAutopilot(Autopilot):
@@ -57,63 +50,56 @@ class DelayedAutopilot(Autopilot):
         return self._buf.pop(0)
 
 
-@dataclass(frozen=True)
-class Dispersions:
-    """Spreads of a JSBSim campaign (standard deviations; the delay uniform in whole periods)."""
-
-    delay_periods_max: int = 2
-    beta_rad: float = 0.0
-    phi_rad: float = 0.0
-    p_rad_s: float = 0.0
-    r_rad_s: float = 0.0
-    wind_ft_s: float = 0.0
-    fuel_lb: float = 0.0
-
-    def draw(self, rng: np.random.Generator, fuel_available: bool) -> dict:
-        """One sample's values."""
-        return {"delay_periods": int(rng.integers(0, self.delay_periods_max + 1)),
-                "beta": rng.normal(0.0, self.beta_rad), "phi": rng.normal(0.0, self.phi_rad),
-                "p": rng.normal(0.0, self.p_rad_s), "r": rng.normal(0.0, self.r_rad_s),
-                "wind_north": rng.normal(0.0, self.wind_ft_s), "wind_east": rng.normal(0.0, self.wind_ft_s),
-                "fuel_lb": rng.normal(0.0, self.fuel_lb) if fuel_available else 0.0}
+def lag_gain(lag_s: np.ndarray, period: float) -> np.ndarray:
+    """The per-frame gain ``a`` of first-order lags of ``lag_s`` seconds sampled every ``period``
+    (exact for a measurement held over the frame: ``a = 1 - exp(-T / tau)``; 1 for no lag)."""
+    lag_s = np.asarray(lag_s, dtype=float)
+    return np.where(lag_s > 0, 1.0 - np.exp(-period / np.maximum(lag_s, 1e-300)), 1.0)
 
 
-def run(plant: JSBSimPlant, trim_point: StockTrim, autopilot: Autopilot, legs: Mapping[str, dict],
-        duration: float, judge: Callable[[dict], tuple[bool, dict]], dispersions: Dispersions, n: int,
-        seed: int = 0, signals: Mapping[str, str] | None = None, progress=None) -> dict:
-    """Fly ``n`` dispersed samples; each flies every leg (``{name: command profiles}``).
+class SensedLaw(Autopilot):
+    """A law whose measurements carry per-frame errors ``NZ`` (bias plus noise, one row per
+    frame), pass each through a first-order lag of gain ``lag_a`` (:func:`lag_gain`; 1: none)
+    and reach the law ``delay_frames`` control frames late (see the module docstring)."""
 
-    Parameters
-    ----------
-    judge : callable
-        ``judge({leg: Flight}) -> (passed, {metric: value})``.
-    progress : object, optional
-        With ``step(text)`` (a scenario's progress).
+    def __init__(self, inner: Autopilot, NZ: np.ndarray, lag_a: np.ndarray | None = None,
+                 delay_frames: float = 0.0):
+        super().__init__(inner.measurements, inner.commands, inner.effectors, inner.rate_hz,
+                         name=f"{inner.name}+sensors")
+        nm = len(inner.measurements)
+        self.inner, self.NZ = inner, np.asarray(NZ, dtype=float).reshape(-1, nm)
+        self.lag_a = np.ones(nm) if lag_a is None else np.asarray(lag_a, dtype=float).reshape(nm)
+        if not (delay_frames >= 0.0 and math.isfinite(delay_frames)):
+            raise JSBSimPlantError(f"sensor delay: expected 0 or more frames, got {delay_frames}")
+        self.whole = int(math.floor(delay_frames))
+        self.frac = float(delay_frames - self.whole)
+        self._f = 0
+        self._mf = np.zeros(nm)
+        self._ring: list[np.ndarray] = []
 
-    Returns
-    -------
-    dict
-        ``n``, ``passed``, ``p_pass``, ``ci95`` (Clopper-Pearson), ``dispersions`` and
-        ``samples`` (per sample: the drawn values, the metrics, passed).
-    """
-    if n < 1:
-        raise JSBSimPlantError(f"campaign samples: expected at least 1, got {n}")
-    fuel_ok = sum(plant.fdm[t] for t in tank_properties(plant.fdm)) > 10.0 * max(dispersions.fuel_lb, 1.0)
-    samples = []
-    k_pass = 0
-    for k in range(n):
-        if progress is not None:
-            progress.step(f"campaign sample {k + 1}/{n}")
-        x = dispersions.draw(np.random.default_rng([seed, k]), fuel_ok)
-        tp = trim_point.disturbed(beta=x["beta"], phi=x["phi"], p=x["p"], r=x["r"],
-                                  wind_ned=(x["wind_north"], x["wind_east"], 0.0), fuel_lb=x["fuel_lb"])
-        ap = DelayedAutopilot(autopilot, x["delay_periods"])
-        flights = {name: fly_jsbsim(plant, tp, ap, cmd, duration, signals=signals, sensor_errors=False)
-                   for name, cmd in legs.items()}
-        ok, values = judge(flights)
-        k_pass += bool(ok)
-        samples.append({"sample": k, **x, **values, "passed": bool(ok)})
-    plant.start(trim_point)  # leave it at the undisturbed trim
-    lo, hi = clopper_pearson(k_pass, n)
-    return {"n": n, "passed": k_pass, "p_pass": k_pass / n, "ci95": [lo, hi], "seed": seed,
-            "dispersions": asdict(dispersions), "mass_dispersed": fuel_ok, "samples": samples}
+    def reset(self, operating_point) -> None:
+        """Reset the inner law, the frame counter, the lags and the delay line."""
+        self.inner.reset(operating_point)
+        self._f = 0
+        self._ring = []
+
+    def update(self, t: float, measurements: np.ndarray, commands: np.ndarray) -> np.ndarray:
+        """The inner law on this frame's sensed measurements."""
+        m = np.asarray(measurements, dtype=float) + self.NZ[min(self._f, self.NZ.shape[0] - 1)]
+        a = self.lag_a
+        if self._f == 0:
+            self._mf = m.copy()
+        else:  # a == 1 is no lag: the measurement itself, bit for bit (as the kernel)
+            self._mf = np.where(a == 1.0, m, self._mf + a * (m - self._mf))
+        self._f += 1
+        # the last whole + 2 filtered frames, newest last; frames before the first are the first
+        self._ring.append(self._mf)
+        if len(self._ring) > self.whole + 2:
+            self._ring.pop(0)
+        a_ = self._ring[max(len(self._ring) - 1 - self.whole, 0)]
+        if self.frac == 0.0:
+            md = a_
+        else:
+            b_ = self._ring[max(len(self._ring) - 2 - self.whole, 0)]
+            md = (1.0 - self.frac) * a_ + self.frac * b_
+        return self.inner.update(t, md, commands)
