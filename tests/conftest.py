@@ -24,6 +24,22 @@ except ImportError:  # pragma: no cover - hypothesis is a test dependency
     pass
 
 
+@pytest.fixture(scope="module")
+def case(request):
+    """The campaign case of the test module's scenario (its ``NAME``), designed once per module."""
+    from flightsim.scenario.discovery import get  # lazy: only the campaign tests design a scenario
+
+    return get(request.module.NAME).campaign_case()
+
+
+@pytest.fixture(scope="module")
+def prep(case):
+    """``case`` resolved for flying (:func:`flightsim.campaign.sample.prepare`)."""
+    from flightsim.campaign import sample  # lazy: as ``case``
+
+    return sample.prepare(case)
+
+
 def Q(value, unit="1", source="test fixture"):
     """A quantity table as an aircraft file writes it."""
     return {"value": value, "unit": unit, "source": source}

@@ -26,8 +26,15 @@ from flightsim.autopilots.plant import PlantFileError, load_plant, plant_from_di
 from flightsim.core.model import AircraftFileError, aircraft_from_dict, load_aircraft
 from flightsim.daveml.elements import DaveMLError
 from flightsim.daveml.parse import load_daveml
+from hypothesis import HealthCheck
 
 ROOT = Path(__file__).resolve().parents[1]
+#: hypothesis settings of the fuzz tests: the same cases every run, no time limit per case, and
+#: the health checks that only say the cases are big or slow (they are meant to be) switched off
+#: (and the one for function-scoped fixtures: the fixtures they use hold no per-case state)
+FUZZ_SETTINGS = dict(derandomize=True, database=None, deadline=None,
+                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                            HealthCheck.function_scoped_fixture])
 
 #: replacement values for a leaf, by name (kept in a fixed order: the fuzz is derandomized)
 WEIRD_VALUES: tuple[tuple[str, Any], ...] = (

@@ -21,17 +21,7 @@ from flightsim.core.units import DEG
 
 HEAD = 'format = "flightsim-dispersions-1"\nscenario = "x15-lateral-decoupling"\n'
 
-
-@pytest.fixture(scope="module")
-def case():
-    from flightsim.scenario.discovery import get
-
-    return get("x15-lateral-decoupling").campaign_case()
-
-
-@pytest.fixture(scope="module")
-def prep(case):
-    return sp.prepare(case)
+NAME = "x15-lateral-decoupling"  # the scenario of the case and prep fixtures (conftest.py)
 
 
 def _disp(tmp_path, case, body="", name="d.toml"):

@@ -6,12 +6,7 @@ import numpy as np
 import pytest
 from flightsim.campaign import dispersions as dp
 
-
-@pytest.fixture(scope="module")
-def case():
-    from flightsim.scenario.discovery import get
-
-    return get("x15-lateral-decoupling").campaign_case()
+NAME = "x15-lateral-decoupling"  # the scenario of the case and prep fixtures (conftest.py)
 
 
 HEAD = 'format = "flightsim-dispersions-1"\nscenario = "x15-lateral-decoupling"\n'

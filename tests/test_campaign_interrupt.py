@@ -13,24 +13,11 @@ import pyarrow.parquet as pq
 import pytest
 from flightsim.campaign import batch, engine, report
 from flightsim.campaign import dispersions as dp
-from flightsim.campaign import sample as sp
 
 NAME = "x15-lateral-decoupling"
 DELAY = ('format = "flightsim-dispersions-1"\nscenario = "x15-lateral-decoupling"\n'
          '[[dispersion]]\ntarget = "computation.delay"\ndistribution = "uniform"\nlow = 0.0\n'
          'high = 2.0\nunit = "frames"\nassumed = "test"\n')
-
-
-@pytest.fixture(scope="module")
-def case():
-    from flightsim.scenario.discovery import get
-
-    return get(NAME).campaign_case()
-
-
-@pytest.fixture(scope="module")
-def prep(case):
-    return sp.prepare(case)
 
 
 def _exe():

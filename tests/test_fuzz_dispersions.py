@@ -19,8 +19,8 @@ import warnings
 import pytest
 from flightsim.campaign import dispersions as dp
 from flightsim.campaign import sample as sp
-from fuzz_mutations import ROOT, SAFETY_NET, mutate_bytes, mutate_value
-from hypothesis import HealthCheck, given, settings
+from fuzz_mutations import FUZZ_SETTINGS, ROOT, SAFETY_NET, mutate_bytes, mutate_value
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 FILES = sorted((ROOT / "scenarios").glob("*.dispersions.toml"))
@@ -71,23 +71,20 @@ def _one(corpus, index: int, by_value: bool, rnd: random.Random) -> None:
 
 _CASES = dict(index=st.integers(0, 10**6), by_value=st.booleans(),
               rnd=st.randoms(use_true_random=False))
-_SETTINGS = dict(derandomize=True, database=None, deadline=None,
-                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                        HealthCheck.function_scoped_fixture])
 
 
 def test_the_corpus_is_every_shipped_dispersion_file():
     assert len(FILES) >= 7 and all(p.name.endswith(".dispersions.toml") for p in FILES)
 
 
-@settings(max_examples=400, **_SETTINGS)
+@settings(max_examples=400, **FUZZ_SETTINGS)
 @given(**_CASES)
 def test_mutated_dispersion_files_raise_only_the_loaders_error(corpus, index, by_value, rnd):
     _one(corpus, index, by_value, rnd)
 
 
 @pytest.mark.slow
-@settings(max_examples=5_000, **_SETTINGS)
+@settings(max_examples=5_000, **FUZZ_SETTINGS)
 @given(**_CASES)
 def test_five_thousand_mutated_dispersion_files_raise_only_the_loaders_error(corpus, index, by_value, rnd):
     _one(corpus, index, by_value, rnd)

@@ -17,8 +17,8 @@ import random
 import warnings
 
 import pytest
-from fuzz_mutations import ERRORS, SAFETY_NET, run_case, setup
-from hypothesis import HealthCheck, given, settings
+from fuzz_mutations import ERRORS, FUZZ_SETTINGS, SAFETY_NET, run_case, setup
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 
@@ -45,18 +45,16 @@ def _one(corpus, index: int, by_value: bool, rnd: random.Random) -> None:
 
 _CASES = dict(index=st.integers(0, 10**6), by_value=st.booleans(),
               rnd=st.randoms(use_true_random=False))
-_SETTINGS = dict(derandomize=True, database=None, deadline=None,
-                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
-@settings(max_examples=500, **_SETTINGS)
+@settings(max_examples=500, **FUZZ_SETTINGS)
 @given(**_CASES)
 def test_mutated_files_raise_only_the_loaders_errors(corpus, index, by_value, rnd):
     _one(corpus, index, by_value, rnd)
 
 
 @pytest.mark.slow
-@settings(max_examples=10_000, **_SETTINGS)
+@settings(max_examples=10_000, **FUZZ_SETTINGS)
 @given(**_CASES)
 def test_ten_thousand_mutated_files_raise_only_the_loaders_errors(corpus, index, by_value, rnd):
     _one(corpus, index, by_value, rnd)
