@@ -287,13 +287,13 @@ class JSBSimLateralDecoupling(Scenario):
         rows_t += [[f"worst {ch}-step interaction", f"{max(r[f'{ch}_step.interaction'] for r in rows):.3g} %"]
                    for ch in CHANNELS]
         delay = next((d for d in disp.items if d.target == "computation.delay"), None)
-        if delay is not None:  # whole periods (the loader refuses fractions for a stock plant)
-            def periods(r):
-                return round(r["computation.delay"] / (1.0 if delay.unit == "frames" else ap.dt))
+        if delay is not None:
+            def ms(r):  # the sample's extra delay, ms
+                return 1e3 * r["computation.delay"] * (ap.dt if delay.unit == "frames" else 1.0)
 
-            for k in sorted({periods(r) for r in rows}):
-                sub = [r for r in rows if periods(r) == k]
-                rows_t.append([f"passed with {k} extra periods of delay ({1000 * k / RATE_HZ:g} ms)",
+            for v in sorted({ms(r) for r in rows}):
+                sub = [r for r in rows if ms(r) == v]
+                rows_t.append([f"passed with {v:g} ms of extra delay ({v / (1e3 * ap.dt):g} periods)",
                                f"{sum(r['passed'] for r in sub)}/{len(sub)}"])
         rows_t += [["pass probability", f"{k_pass / n:.3f} [{lo:.3f}, {hi:.3f}] ({n} samples, "
                                         f"{self.campaign_duration:g} s legs)"]]

@@ -19,24 +19,11 @@ import pyarrow.parquet as pq
 import pytest
 from flightsim.campaign import dispersions as dp
 from flightsim.campaign import engine, report
-from flightsim.campaign import sample as sp
 from flightsim.closedloop import metrics as mt
 from flightsim.closedloop.profiles import Step
 
 NAME = "jsbsim-x15-lateral-decoupling"
 HEAD = f'format = "flightsim-dispersions-1"\nscenario = "{NAME}"\n'
-
-
-@pytest.fixture(scope="module")
-def case():
-    from flightsim.scenario.discovery import get
-
-    return get(NAME).campaign_case()
-
-
-@pytest.fixture(scope="module")
-def prep(case):
-    return sp.prepare(case)
 
 
 def _file(tmp_path, body: str, name: str = "d.toml"):
@@ -95,6 +82,19 @@ def test_a_frame_of_computation_delay_raises_the_beta_steps_interaction(tmp_path
     assert rows[1]["computation.delay"] == 1.0
 
 
+def test_half_a_frame_of_computation_delay_is_one_jsbsim_step(tmp_path, case, prep):
+    """JSBSim steps at 400 Hz under the 200 Hz law: 2.5 ms (half a frame) is one step of delay,
+    taken in ms or frames alike, and the interaction lies at the mean of none and a frame's
+    within 2 % (it grows linearly with the delay over these frames, issue 18's note)."""
+    rows = {d: prep.fly_sample(dp.load(_file(tmp_path, _delay(d), f"d{d}.toml"), case), 0, 0)[0]
+            for d in (0, 0.5, 1)}
+    ms = prep.fly_sample(dp.load(_file(tmp_path, _delay(2.5, unit="ms"), "ms.toml"), case), 0, 0)[0]
+    b = {d: r["beta_step.interaction"] for d, r in rows.items()}
+    assert ms["beta_step.interaction"] == b[0.5]
+    assert b[0] < b[0.5] < b[1]
+    assert b[0.5] == pytest.approx(0.5 * (b[0] + b[1]), rel=0.02)
+
+
 def _sensors(delay_frames: float, lag_s: float) -> str:
     body = (f'[[dispersion]]\ntarget = "sensor.delay"\ndistribution = "constant"\nvalue = {delay_frames}\n'
             'unit = "frames"\nassumed = "test"\n')
@@ -109,7 +109,7 @@ def test_sensor_delay_and_lag_raise_the_beta_steps_interaction_as_the_loop_slows
     phase lag to the loop, as a computation delay does, so the beta step's interaction grows with
     it: 0, half a frame, one frame; and a 5 ms lag on every measurement raises it too. The
     references: a frame of sensor delay is the same loop delay as a frame of computation delay
-    (flown by the other wrapper, DelayedAutopilot; only the command's path differs), so the two
+    (the runner's output delay; only the command's path differs), so the two
     interactions agree within 1 %; and the interaction grows linearly with the delay over these
     frames (0, 1, 2, 3 whole frames: 0.445, 0.994, 1.547, 2.104 %, issue 18's note), so half a
     frame, interpolated between frames, gives their mean within 2 %. The undelayed, unlagged
@@ -182,9 +182,11 @@ def test_sensor_errors_are_drawn_from_the_samples_second_stream(tmp_path, case, 
      "sensor.beta.drift", "bias|noise_std|lag"),
     ('target = "mass.fuel"\ndistribution = "normal"\nstd = 100.0\nunit = "lb"\n', "mass.fuel", "6 lb"),
     ('target = "computation.delay"\ndistribution = "uniform"\nlow = 0.0\nhigh = 2.0\nunit = "frames"\n',
-     "computation.delay", "whole control periods"),
-    ('target = "computation.delay"\ndistribution = "constant"\nvalue = 2.5\nunit = "ms"\n',
-     "computation.delay", "whole control periods"),
+     "computation.delay", "whole JSBSim steps"),
+    ('target = "computation.delay"\ndistribution = "constant"\nvalue = 1.0\nunit = "ms"\n',
+     "computation.delay", "whole JSBSim steps (2.5 ms, 2 per control period)"),
+    ('target = "computation.delay"\ndistribution = "constant"\nvalue = 0.3\nunit = "frames"\n',
+     "computation.delay", "whole JSBSim steps"),
 ])
 def test_what_a_stock_jsbsim_plant_cannot_take_is_one_line(tmp_path, case, body, key, why):
     p = _file(tmp_path, "[[dispersion]]\n" + body + 'assumed = "test"\n')

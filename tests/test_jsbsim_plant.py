@@ -56,22 +56,26 @@ pytestmark = pytest.mark.jsbsim
 DEG = math.pi / 180.0
 
 
-class OneFrameLate(Autopilot):
-    """An autopilot that returns the previous frame's output: JSBSim's command delay, on our runner."""
+class FramesLate(Autopilot):
+    """An autopilot that returns its output of ``frames`` frames before (the trim, zero, before
+    the first): JSBSim's command delay (one frame), and more, on our runner."""
 
-    def __init__(self, inner: Autopilot):
+    def __init__(self, inner: Autopilot, frames: int = 1):
         super().__init__(inner.measurements, inner.commands, inner.effectors, inner.rate_hz,
-                         name=f"{inner.name}+one-frame-late")
-        self.inner = inner
+                         name=f"{inner.name}+{frames}-frames-late")
+        self.inner, self.frames = inner, frames
 
     def reset(self, operating_point):
         self.inner.reset(operating_point)
-        self.previous = np.zeros(len(self.effectors))
+        self.queue = [np.zeros(len(self.effectors))] * self.frames
 
     def update(self, t, measurements, commands):
-        out = self.previous
-        self.previous = np.asarray(self.inner.update(t, measurements, commands), dtype=float)
-        return out
+        self.queue.append(np.asarray(self.inner.update(t, measurements, commands), dtype=float))
+        return self.queue.pop(0)
+
+
+def OneFrameLate(inner: Autopilot) -> FramesLate:
+    return FramesLate(inner, 1)
 
 
 def excursion_error(a, b, name: str, floor: float = 0.0) -> float:
@@ -133,6 +137,55 @@ def test_exported_x15_is_our_flight_with_the_command_one_frame_late(x15, channel
     for name in ("p", "r", "act_aileron", "act_rudder"):
         assert excursion_error(ours, js, name) < 5e-4, name
     np.testing.assert_allclose(js.response(channel)[-1], ours.response(channel)[-1], rtol=1e-3)
+
+
+def test_an_output_delay_is_our_flight_with_the_command_that_much_later(x15):
+    """``output_delay_steps`` (the campaign's computation delay on a JSBSim plant): two more
+    frames on the exported X-15 is our own model flown with the command three frames late, to the
+    tolerance of the one-frame comparison above; and the runner's delay flies the same bits as a
+    law that returns its output two frames late."""
+    params, tp, laws = x15
+    ap = laws["augmented"].autopilot
+    cmd = {"beta": Step(1 * DEG, 1.0)}
+    ours = fly(params, tp, FramesLate(ap, 3), cmd, 6.0, ap.dt, signals=SIGNALS)
+    js = fly_jsbsim(params, tp, ap, cmd, 6.0, ap.dt, signals=SIGNALS, output_delay_steps=2)
+    assert js.completed and js.meta["command_delay_s"] == pytest.approx(3 * ap.dt, rel=1e-15)
+    for name in ("beta", "phi"):
+        assert np.max(np.abs(ours[name] - js[name])) < 2e-4 * 1 * DEG, name
+    for name in ("p", "r", "act_aileron", "act_rudder"):
+        assert excursion_error(ours, js, name) < 5e-4, name
+    wrapped = fly_jsbsim(params, tp, FramesLate(ap, 2), cmd, 6.0, ap.dt, signals=SIGNALS)
+    assert _same_flight(js, wrapped)
+
+
+def _same_flight(a, b) -> bool:
+    """The same flight, to what a restarted plant keeps of the flight before (the exported plant is
+    cached and restarted at the trim: 1e-12 relative, test_exported_plant_reuse_and_refusals)."""
+    scale = np.maximum(np.abs(a.log.X), 1.0)
+    return a.log.X.shape == b.log.X.shape and np.max(np.abs(a.log.X - b.log.X) / scale) < 1e-12 \
+        and np.max(np.abs(a.log.U - b.log.U)) < 1e-12
+
+
+def test_a_fraction_of_a_frame_of_output_delay_is_whole_jsbsim_steps(x15):
+    """At two JSBSim steps a frame, one step of output delay is half a frame: the beta step's
+    off-axis peak lies between none and a frame's, at their mean within 3 % (the interaction grows
+    linearly with the delay over a frame or two: 0.445, 0.994, 1.547 % for 0, 1, 2 frames on the
+    stock X15, issue 18's note); two steps are a frame, the bits of a law one frame late."""
+    params, tp, laws = x15
+    ap = laws["augmented"].autopilot
+    cmd = {"beta": Step(1 * DEG, 1.0)}
+    peak = {}
+    for d in (0, 1, 2):
+        f = fly_jsbsim(params, tp, ap, cmd, 6.0, ap.dt / 2, signals=SIGNALS, output_delay_steps=d)
+        peak[d] = np.max(np.abs(f["phi"] - f["phi"][0]))
+        if d == 2:
+            wrapped = fly_jsbsim(params, tp, FramesLate(ap, 1), cmd, 6.0, ap.dt / 2, signals=SIGNALS)
+            assert _same_flight(f, wrapped)
+    assert peak[0] < peak[1] < peak[2]
+    assert peak[1] == pytest.approx(0.5 * (peak[0] + peak[2]), rel=0.03)
+    for bad in (-1, 0.5, True):
+        with pytest.raises(JSBSimPlantError, match="output_delay_steps"):
+            fly_jsbsim(params, tp, ap, cmd, 0.1, ap.dt, signals=SIGNALS, output_delay_steps=bad)
 
 
 def test_without_the_delay_the_difference_is_first_order_in_the_step(x15):

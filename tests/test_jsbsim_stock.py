@@ -26,7 +26,7 @@ os.environ.setdefault("JSBSIM_DEBUG", "0")
 
 import control as ct  # noqa: E402
 from flightsim.autopilots.base import Autopilot  # noqa: E402
-from flightsim.jsbsim.dispersed import DelayedAutopilot, SensedLaw, lag_gain  # noqa: E402
+from flightsim.jsbsim.dispersed import SensedLaw, lag_gain  # noqa: E402
 from flightsim.jsbsim.plant import JSBSimPlantError  # noqa: E402
 from flightsim.jsbsim.stock import stock_plant  # noqa: E402
 from flightsim.jsbsim.stock_linear import lateral_model, linearize_stock  # noqa: E402
@@ -165,17 +165,6 @@ def test_linearize_json_is_a_plant_file_design_takes(tmp_path):
 
 
 # ------------------------------------------------------------------------------ dispersions
-def test_delayed_autopilot_returns_its_output_k_periods_late():
-    from flightsim.autopilots.linear_autopilot import LinearAutopilot
-
-    inner = LinearAutopilot.from_gains(np.array([[1.0, 0.0]]), ["phi"], ["phi"], ["aileron"], 100.0)
-    ap = DelayedAutopilot(inner, 2)
-    ap.reset(None)
-    outs = [float(ap.update(0.01 * k, np.array([float(k)]), np.array([0.0]))[0]) for k in range(5)]
-    direct = [float(inner.update(0.0, np.array([float(k)]), np.array([0.0]))[0]) for k in range(5)]
-    assert outs == [0.0, 0.0, *direct[:3]]
-
-
 class _Probe(Autopilot):
     """An inner law that records what it is given and commands nothing."""
 

@@ -40,7 +40,8 @@ Targets (``target``):
 
 A case on a stock JSBSim plant (:func:`is_jsbsim`) takes only :data:`JSBSIM_TARGETS`
 (``mass.fuel`` in lb or relative to the load; a computation delay whose every draw is whole
-control periods); any other target is an error saying why (the model lives in its XML files).
+JSBSim steps, a fraction of a control period when there are several steps to one); any other
+target is an error saying why (the model lives in its XML files).
 
 Sample ``k`` of seed ``S`` draws its parameters, in file order, from
 ``numpy.random.default_rng([S, k, 0])`` and its flights' random inputs (noise, gusts) from
@@ -216,10 +217,11 @@ def _jsbsim_target(target: str, case) -> tuple[str, tuple[str, ...]]:
                    f"{JSBSIM_TARGETS}")
 
 
-def _jsbsim_delay_whole(d: dict, dist: str, unit: str, period: float) -> bool:
-    """Every draw of a computation delay is a whole number of control periods (JSBSim holds the
-    law's output whole periods; fractions would need rounding, which the campaign never does)."""
-    f = UNITS[unit][1] / (1.0 if unit == "frames" else period)  # one unit of x, in periods
+def _jsbsim_delay_whole(d: dict, dist: str, unit: str, period: float, step: float) -> bool:
+    """Every draw of a computation delay is a whole number of JSBSim steps (the runner writes the
+    law's output before a step; anything between would need rounding, which the campaign never
+    does). ``period``: the control period; ``step``: JSBSim's, s."""
+    f = UNITS[unit][1] * (period / step if unit == "frames" else 1.0 / step)  # one unit of x, in steps
 
     def whole(v: float) -> bool:
         return abs(v - round(v)) <= 1e-9 * max(1.0, abs(v))
@@ -431,10 +433,12 @@ def _from_dict(raw: dict, case, path: Path) -> Dispersions:
         if dist == "truncnormal" and not args["low"] <= args.get("mean", 0.0) <= args["high"]:
             _fail(path, where, "the mean must lie within [low, high]")
         if target == "computation.delay" and is_jsbsim(case) and not _jsbsim_delay_whole(
-                args, dist, unit, case.autopilot.dt):
-            _fail(path, where, f"a stock JSBSim plant holds the law's output whole control periods "
-                               f"({1e3 * case.autopilot.dt:g} ms): a {dist} delay in {unit} draws "
-                               "fractions of one; use a constant or an integer distribution of whole frames")
+                args, dist, unit, case.autopilot.dt, case.dt):
+            spf = round(case.autopilot.dt / case.dt)
+            _fail(path, where, f"a stock JSBSim plant delays the law's output by whole JSBSim steps "
+                               f"({1e3 * case.dt:g} ms, {spf} per control period): a {dist} delay in {unit} "
+                               "draws fractions of one; use a constant, or an integer distribution of whole "
+                               "frames")
         src = d.get("source")
         assumed = d.get("assumed")
         if not _text(src) and not _text(assumed):

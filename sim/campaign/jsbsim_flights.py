@@ -9,8 +9,8 @@ with the interface the engine uses (``case``, ``steps_per_sample``, ``fly_chunk`
 every leg, the baseline first, on a stock plant restarted at the nominal
 :class:`~flightsim.jsbsim.stock_start.StockTrim` with the sample's disturbance:
 
-* ``computation.delay``: the law's output held that many extra control periods
-  (:class:`~flightsim.jsbsim.dispersed.DelayedAutopilot`), on top of JSBSim's own frame;
+* ``computation.delay``: the law's output reaches JSBSim that much later (whole JSBSim steps:
+  ``fly_jsbsim(output_delay_steps=...)``), on top of JSBSim's own step;
 * ``sensor.<m>.bias|noise_std|lag``, ``sensor.delay``: the measurements the law sees, with the
   compiled kernel's sensor model (:class:`~flightsim.jsbsim.dispersed.SensedLaw`);
 * ``initial.beta|phi|p|r``, ``wind.*``, ``mass.fuel``: :meth:`StockTrim.disturbed`.
@@ -30,18 +30,18 @@ from dataclasses import dataclass
 
 import numpy as np
 from flightsim.closedloop import metrics as mt
-from flightsim.jsbsim.dispersed import DelayedAutopilot, SensedLaw, lag_gain
+from flightsim.jsbsim.dispersed import SensedLaw, lag_gain
 from flightsim.jsbsim.runner import fly_jsbsim
 from flightsim.jsbsim.stock import stock_plant
 
 
 @dataclass
 class JSBSimSample:
-    """A drawn sample, ready to fly: the trim's disturbance, whole extra periods, sensor errors,
-    the sensors' lag gains and their delay (control frames)."""
+    """A drawn sample, ready to fly: the trim's disturbance, the computation delay (JSBSim steps),
+    sensor errors, the sensors' lag gains and their delay (control frames)."""
 
     disturbance: dict
-    delay_periods: int
+    delay_steps: int
     NZ: np.ndarray
     lag_a: np.ndarray
     sensor_delay_frames: float
@@ -76,13 +76,14 @@ class JSBSimPrepared:
         dist = {"beta": 0.0, "phi": 0.0, "p": 0.0, "r": 0.0}
         wind = [0.0, 0.0, 0.0]
         fuel = 0.0
-        periods = 0
+        steps = 0
+        spf = round(period / case.dt)
         for d in disp.items:
             v = x[d.column]
             p = d.target.split(".")
             if p[0] == "computation":
-                w = v if d.unit == "frames" else v / period  # whole: the loader checked every draw
-                periods = int(min(max(round(w), 0), _frames(case)))
+                w = v * spf if d.unit == "frames" else v / case.dt  # whole: the loader checked every draw
+                steps = int(min(max(round(w), 0), _frames(case) * spf))
             elif p[0] == "sensor":
                 if p[1] == "delay":  # at most the flight, as the kernel's
                     w = v if d.unit == "frames" else v / period
@@ -104,7 +105,7 @@ class JSBSimPrepared:
         rng = np.random.default_rng([int(seed), int(k), 1])
         NZ = bias + std * rng.standard_normal((_frames(case), len(meas)))
         dist.update(wind_ned=tuple(wind), fuel_lb=max(fuel, -case.fuel_lb))  # no more than the tanks hold
-        return JSBSimSample(dist, periods, NZ, lag_gain(lag, period), sdelay)
+        return JSBSimSample(dist, steps, NZ, lag_gain(lag, period), sdelay)
 
     def flights(self, disp, seed: int, k: int) -> tuple[dict, dict]:
         """``(drawn x, {leg: Flight})`` of sample ``k``, on a freshly loaded plant."""
@@ -115,13 +116,12 @@ class JSBSimPrepared:
         try:
             tp = dataclasses.replace(case.trim, plant_id=id(plant), disturbance={})
             tp = tp.disturbed(**si.disturbance)
-            law = DelayedAutopilot(SensedLaw(case.autopilot, si.NZ, si.lag_a, si.sensor_delay_frames),
-                                   si.delay_periods)
+            law = SensedLaw(case.autopilot, si.NZ, si.lag_a, si.sensor_delay_frames)
             out = {}
             for li in self.order:
                 leg = case.legs[li]
                 out[leg.name] = fly_jsbsim(plant, tp, law, leg.commands, case.duration, signals=case.signals,
-                                           sensor_errors=False)
+                                           sensor_errors=False, output_delay_steps=si.delay_steps)
         finally:
             plant.close()
         return x, {leg.name: out[leg.name] for leg in case.legs}

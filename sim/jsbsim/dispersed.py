@@ -1,14 +1,12 @@
-"""A law with the disturbances a stock JSBSim plant can be given from outside its files.
+"""Sensors between a stock JSBSim plant and the law: what a campaign can give them from outside.
 
 A stock model's aerodynamics, mass properties, FCS and engines live in its XML files; what a
 campaign (:mod:`flightsim.campaign.jsbsim_flights`) can still disperse sits between the plant
-and the law, so it is built here as wrappers of the law:
-
-* :class:`DelayedAutopilot`: the law's outputs reach the effectors whole control periods late
-  (on top of JSBSim's own frame);
-* :class:`SensedLaw`: the law sees its measurements with per-frame errors (bias plus noise),
-  each through a first-order lag sampled at the control rate, and all of them a delay late
-  (whole frames from a FIFO, a fraction by linear interpolation between frames).
+and the law. The computation delay is the runner's (``fly_jsbsim(output_delay_steps=...)``);
+the sensors are a wrapper of the law, :class:`SensedLaw`: the law sees its measurements with
+per-frame errors (bias plus noise), each through a first-order lag sampled at the control rate,
+and all of them a delay late (whole frames from a FIFO, a fraction by linear interpolation
+between frames).
 
 The sensor model is the compiled campaign kernel's (:func:`flightsim.campaign.kernel.fly_leg`),
 term for term: the error is added first, the lag filters ``mf += a (m - mf)`` (``mf = m`` at
@@ -23,31 +21,6 @@ import math
 import numpy as np
 from flightsim.autopilots.base import Autopilot
 from flightsim.jsbsim.plant import JSBSimPlantError
-
-
-class DelayedAutopilot(Autopilot):
-    """An autopilot whose outputs reach the effectors ``periods`` control periods late."""
-
-    def __init__(self, inner: Autopilot, periods: int):
-        super().__init__(inner.measurements, inner.commands, inner.effectors, inner.rate_hz,
-                         name=f"{inner.name}+delay{periods}")
-        if periods < 0:
-            raise JSBSimPlantError(f"delay: expected 0 or more periods, got {periods}")
-        self.inner, self.periods = inner, int(periods)
-        self._buf: list[np.ndarray] = []
-
-    def reset(self, operating_point) -> None:
-        """Reset the inner law; the pipeline holds zeros (trim)."""
-        self.inner.reset(operating_point)
-        self._buf = [np.zeros(len(self.effectors)) for _ in range(self.periods)]
-
-    def update(self, t: float, measurements: np.ndarray, commands: np.ndarray) -> np.ndarray:
-        """The inner law's output of ``periods`` calls ago."""
-        e = np.asarray(self.inner.update(t, measurements, commands), dtype=float)
-        if not self.periods:
-            return e
-        self._buf.append(e)
-        return self._buf.pop(0)
 
 
 def lag_gain(lag_s: np.ndarray, period: float) -> np.ndarray:

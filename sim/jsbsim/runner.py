@@ -44,6 +44,7 @@ Usage::
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
@@ -106,6 +107,7 @@ def fly_jsbsim(
     seed: int | np.random.Generator | None = 0,
     t0: float = 0.0,
     integrators: tuple[int, int, int, int] = HIGH_ORDER,
+    output_delay_steps: int = 0,
 ) -> Flight:
     """Fly an autopilot on a JSBSim aircraft, as :func:`flightsim.closedloop.flight.fly` flies ours.
 
@@ -141,12 +143,16 @@ def fly_jsbsim(
         Start time, s.
     integrators : tuple of 4 int
         JSBSim's integrators when an aircraft is exported here.
+    output_delay_steps : int
+        A computation delay: the law's outputs reach JSBSim this many JSBSim steps after their
+        frame starts (on top of JSBSim's own step; a fraction of a control period when it is
+        not a multiple of the steps per period). The linear prediction does not have it.
 
     Returns
     -------
     Flight
         Its ``meta["plant"]`` is ``"jsbsim"`` (with the plant's description and the
-        command delay, one step).
+        command delay: one step, plus ``output_delay_steps``).
 
     Raises
     ------
@@ -155,6 +161,10 @@ def fly_jsbsim(
         for what only the JSBSim plant refuses.
     """
     check_autopilot_call(autopilot, duration)
+    if isinstance(output_delay_steps, bool) or not isinstance(output_delay_steps, int | np.integer) \
+            or output_delay_steps < 0:
+        raise JSBSimPlantError(f"output_delay_steps: expected a whole number of steps >= 0, got "
+                               f"{output_delay_steps!r}")
     if path not in ("auto", "python"):
         raise JSBSimPlantError(f"path: the JSBSim plant runs the autopilot from Python ('auto' or "
                                f"'python'), got {path!r}")
@@ -192,7 +202,7 @@ def fly_jsbsim(
     readers = [plant.signal_reader(sig[m]) for m in autopilot.measurements]
     autopilot.reset(su.op)
     raw, U, E, M, S, status = _loop(plant, autopilot, params, n, spf, dt, t0, u0, cmd_trim, eidx, readers,
-                                    midx, mtrim, mwrap, R, NZ, row0, s0, sensors)
+                                    midx, mtrim, mwrap, R, NZ, row0, s0, sensors, int(output_delay_steps))
     rows = raw.shape[0]
     X, Y = plant.convert(raw, S)
     t = t0 + dt * np.arange(rows)
@@ -204,7 +214,7 @@ def fly_jsbsim(
     if lin is not None and rows < n + 1:
         lin = dataclasses.replace(lin, t=lin.t[:rows], Y=lin.Y[:rows], X=lin.X[:rows], U=lin.U[:rows])
     meta.update(su.meta(autopilot, seed, spf, "python", getattr(autopilot, "method", "python")))
-    meta.update({"jsbsim": plant.to_dict(), "command_delay_s": dt})
+    meta.update({"jsbsim": plant.to_dict(), "command_delay_s": dt * (1 + int(output_delay_steps))})
     return su.flight(autopilot, log, spf, M, E, lin, reason, meta)
 
 
@@ -229,13 +239,14 @@ def _sensor_start(plant: JSBSimPlant, sensor, row0, x_start) -> float:
 
 
 def _loop(plant, autopilot, params, n, spf, dt, t0, u0, cmd_trim, eidx, readers, midx, mtrim, mwrap,
-          R, NZ, row0, s0, sensors):
-    """The frame loop: read, check, (measure, update, write), run.
+          R, NZ, row0, s0, sensors, delay=0):
+    """The frame loop: read, check, (measure, update), write what is due, run.
 
     Returns raw rows, the inputs in force (U), controller outputs (E) and measurements (M)
-    per row, the sensor states per row and the stop status. A command written at frame
-    start k acts from row k + 1 (JSBSim's one-frame delay): U is built from the frames
-    after the loop, so the loop itself does per step only what JSBSim needs.
+    per row, the sensor states per row and the stop status. The outputs of the frame that
+    starts at step k are written before step k + ``delay`` runs and act from the row after
+    it (JSBSim's one-frame delay): U is built from the frames after the loop, so the loop
+    itself does per step only what JSBSim needs.
     """
     ne, nm = len(eidx), len(readers)
     names = params.input_names
@@ -276,6 +287,7 @@ def _loop(plant, autopilot, params, n, spf, dt, t0, u0, cmd_trim, eidx, readers,
     Mf = np.zeros((n_frames, nm))
     sig_prev = [sg(row0, s) for sg in sens_sig]
     m = np.zeros(nm)
+    pending = collections.deque()  # (step at which it is written, the outputs), oldest first
     status = 0
     k = 0
     f = 0
@@ -307,6 +319,9 @@ def _loop(plant, autopilot, params, n, spf, dt, t0, u0, cmd_trim, eidx, readers,
             if not all(isfinite(v) for v in el):
                 status = ST_CONTROLLER
                 break
+            pending.append((k + delay, el))
+        while pending and pending[0][0] <= k:
+            el = pending.popleft()[1]
             for i in range(ne):
                 eset[i](ebase[i] + egain[i] * el[i])
         run()
@@ -347,9 +362,9 @@ def _loop(plant, autopilot, params, n, spf, dt, t0, u0, cmd_trim, eidx, readers,
     U = np.tile(np.asarray(u0, dtype=float), (rows, 1))
     Uf = np.tile(np.asarray(u0, dtype=float), (max(f, 1), 1))
     Uf[:f, eidx] += Ef[:f]
-    if rows > 1:
-        fu = np.minimum((kk[1:] - 1) // spf, max(f - 1, 0))
-        U[1:] = Uf[fu]
+    if rows > 1:  # the row after step j has the frame last written at or before j (none: the trim)
+        fu = (kk[1:] - 1 - delay) // spf
+        U[1:] = np.where((fu >= 0)[:, None], Uf[np.clip(fu, 0, max(f - 1, 0))], U[1:])
     if status != ST_CONTROLLER and rows > 1:  # the last row: the state reached, under the last inputs
         U[rows - 1], E[rows - 1], M[rows - 1] = U[rows - 2], E[rows - 2], M[rows - 2]
     return np.array(raw), U, E, M, S[:rows], status
