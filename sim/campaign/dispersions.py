@@ -24,6 +24,9 @@ A dispersion file is TOML (``format = "flightsim-dispersions-1"``)::
 Targets (``target``):
 
 * ``aero.<coefficient>.<variable>``: a term of the aircraft's ``[aero]`` (``aero.Cl.beta``);
+  ``aero.<coefficient>.tables[<i>]``: its i-th ``[[aero.<coefficient>.tables]]``, every value
+  scaled (relative) or offset (absolute, in the table's units: per rad for a table multiplied by
+  an angle);
 * ``mass.mass``, ``mass.Ixx``, ``mass.Iyy``, ``mass.Izz``, ``mass.Ixz``; ``mass.cg_x|cg_y|cg_z``
   (absolute, ft: moves the CG against the aero reference point and the engines);
 * ``actuator.<control>.time_constant`` (s), ``.rate_limit`` (deg/s), ``.position_limit``
@@ -52,6 +55,7 @@ depends on (S, k) alone, whatever the chunking.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -233,6 +237,24 @@ def _jsbsim_delay_whole(d: dict, dist: str, unit: str, period: float, step: floa
     return False
 
 
+def _n_tables(ac, coef: str) -> int:
+    return sum(t.coefficient == coef for t in ac.tables)
+
+
+def aero_table(ac, coef: str, var: str):
+    """The aircraft's table ``aero.<coef>.tables[<i>]`` (its i-th table of ``coef``, as its file
+    names it), or None when ``var`` is no ``tables[i]``; KeyError for an index it does not have."""
+    m = re.fullmatch(r"tables\[(\d+)\]", var)
+    if m is None:
+        return None
+    mine = [t for t in ac.tables if t.coefficient == coef]
+    i = int(m.group(1))
+    if i >= len(mine):
+        raise KeyError(f"{ac.name} has {len(mine)} table(s) of {coef}: aero.{coef}.tables[0] to "
+                       f"[{len(mine) - 1}]" if mine else f"{ac.name} has no table of {coef}")
+    return mine[i]
+
+
 def target_dimension(target: str, case) -> tuple[str, tuple[str, ...]]:
     """``(dimension, modes allowed)`` of a target on a campaign case; raises KeyError with why."""
     if is_jsbsim(case):
@@ -242,8 +264,12 @@ def target_dimension(target: str, case) -> tuple[str, tuple[str, ...]]:
     ac = case.params.aircraft
     if head == "aero" and len(parts) == 3:
         coef, var = parts[1], parts[2]
-        if coef not in ac.terms or var not in ac.terms[coef]:
+        table = aero_table(ac, coef, var)
+        if table is not None:  # its values scaled (relative) or offset (absolute), every one alike
+            var = table.multiplier
+        elif coef not in ac.terms or var not in ac.terms[coef]:
             known = [f"aero.{c}.{v}" for c, b in ac.terms.items() for v in b]
+            known += [f"aero.{c}.tables[{i}]" for c in ac.terms for i in range(_n_tables(ac, c))]
             raise KeyError(f"{ac.name} has no aero term {coef}.{var}; its terms: {', '.join(known)}")
         dim = "1/angle" if var in ("alpha", "beta") or var in ac.controls else "1"
         return dim, ("relative", "absolute")

@@ -30,6 +30,7 @@ from flightsim.closedloop.records import stop_reason as runner_stop_reason
 from flightsim.core import dynamics as dyn
 from flightsim.core.dynamics import Model
 from flightsim.core.integrate import envelope_vector
+from flightsim.core.lookup import T_N0, T_N1, T_NDIM, T_OFFV
 from flightsim.core.params import COEF_ROW, evaluate
 from flightsim.core.state import body_velocity, euler_from_quaternion, quaternion_from_euler
 
@@ -135,6 +136,10 @@ def prepare(case):
             else:
                 slot[(coef, var)] = ("terms", row)
                 row += 1
+    seen = dict.fromkeys(ac.terms, 0)
+    for k, t in enumerate(ac.tables):  # aero.<coef>.tables[i]: row k of the packed tables
+        slot[(t.coefficient, f"tables[{seen[t.coefficient]}]")] = ("table", k)
+        seen[t.coefficient] += 1
     return Prepared(case=case, arrays=params.arrays, env=envelope_vector(ac.envelope),
                     law=(law.A, law.B, law.C, law.D), x0=x0, u0=u0, eidx=su.eidx, midx=su.midx,
                     mtrim=su.mtrim, mwrap=su.mwrap, legs=legs, dt=dt, spf=spf, n=su.n, period=ap.dt,
@@ -191,6 +196,10 @@ def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
             where, i = prep.term_slot[(p[1], p[2])]
             if where == "pf":
                 pf[i] = mod(pf[i], d, v)
+            elif where == "table":  # every value of the table alike
+                off = tabi[i, T_OFFV]
+                size = tabi[i, T_N0] * (tabi[i, T_N1] if tabi[i, T_NDIM] == 2 else 1)
+                tabf[off:off + size] = mod(tabf[off:off + size], d, v)
             else:
                 terms[i, 2] = mod(terms[i, 2], d, v)
         elif p[0] == "mass":
