@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from flightsim.campaign import dispersions as dp
+from flightsim.campaign import report
 from flightsim.campaign import sample as sp
 from flightsim.core.lookup import T_OFFV
 from flightsim.core.model import aircraft_from_dict
@@ -72,6 +73,18 @@ def test_a_dispersed_table_flies_as_the_same_term_dispersed(case, prep, table_ca
     if value != 0.0:  # and the dispersion moved the flight: not a no-op on both sides
         nominal = _metrics(prep, prep.fly_sample(_disp(case, "aero.Cl.beta", "relative", 0.0), 0, 0)[0])
         assert any(abs(a[k] - nominal[k]) > 1e-6 * max(abs(nominal[k]), 1e-9) for k in a)
+
+
+def test_a_chunk_flies_the_dispersed_tables_as_each_sample_alone(table_case, table_prep):
+    """One compiled call for the chunk (batch.fly_batch) takes each sample's own table values:
+    the rows are those of each sample flown alone, and the dispersion moved them."""
+    d = {"target": "aero.Cl.tables[0]", "distribution": "normal", "std": 0.3, "mode": "relative",
+         "assumed": "test"}
+    disp = dp.from_dict({**HEAD, "dispersion": [d]}, table_case, "t.toml")
+    chunk = table_prep.fly_chunk(disp, 2, 0, 3)
+    alone = [table_prep.fly_sample(disp, 2, k)[0] for k in range(3)]
+    assert report.same_rows(chunk, alone)
+    assert len({r["beta_step.interaction"] for r in chunk}) == 3
 
 
 def test_apply_changes_the_tables_values_and_nothing_else(table_case, table_prep):

@@ -2,8 +2,8 @@
 
 :func:`fly_chunk` draws and applies samples ``first .. last-1`` (:mod:`flightsim.campaign.sample`),
 stacks what they disperse into 2-D and 3-D arrays (one row per sample: the scalar parameter
-vector, the aero terms, actuators, engines, initial state, wind, delays, sensor lags, the noise
-and gust tables), and flies every leg of every sample in one call of :func:`fly_batch`. That
+vector, the aero terms and tables, actuators, engines, initial state, wind, delays, sensor lags,
+the noise and gust tables), and flies every leg of every sample in one call of :func:`fly_batch`. That
 loop runs each (sample, leg) through :func:`flightsim.campaign.kernel.fly_leg` with logging
 off: the statistics (peaks, sums of squares, final values, time at a limit; against the
 sample's no-command baseline leg, flown first, when the case has one) are computed as it
@@ -41,12 +41,13 @@ from flightsim.jit import numba
 
 class Samples(NamedTuple):
     """What a chunk disperses, one row per sample ``s``: the scalar parameters ``pf``, aero
-    ``terms``, actuator and engine rows, initial state, steady wind, computation delay (whole
-    steps ``cw`` and fraction ``cf``), sensor lags, sensor delay (whole frames ``sw``, fraction
-    ``sf``)."""
+    ``terms`` and table numbers ``tabf``, actuator and engine rows, initial state, steady wind,
+    computation delay (whole steps ``cw`` and fraction ``cf``), sensor lags, sensor delay (whole
+    frames ``sw``, fraction ``sf``)."""
 
     pf: np.ndarray
     terms: np.ndarray
+    tabf: np.ndarray
     act: np.ndarray
     eng: np.ndarray
     x0: np.ndarray
@@ -99,7 +100,7 @@ def fly_batch(dt, spf, n, ny, model, env, law, utrim, eidx, sensing, S, L, STATS
         for l in L.order:  # noqa: E741 (the leg index, as in the docstring)
             m = L.nmon[l]
             # fly_leg writes the wind into pf: a copy per leg
-            dispersed = Model(S.pf[s].copy(), S.terms[s], model.tabi, model.tabf, S.act[s], S.eng[s],
+            dispersed = Model(S.pf[s].copy(), S.terms[s], model.tabi, S.tabf[s], S.act[s], S.eng[s],
                               model.sen, model.prg)
             if L.b < 0:
                 against, keep = none, none
@@ -127,12 +128,14 @@ def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
     ns = len(ks)
     legs = prep.legs
     nl = len(legs)
-    pf0, terms0, act0, eng0 = prep.arrays.pf, prep.arrays.terms, prep.arrays.act, prep.arrays.eng
+    pf0, terms0, tabf0 = prep.arrays.pf, prep.arrays.terms, prep.arrays.tabf
+    act0, eng0 = prep.arrays.act, prep.arrays.eng
     nm = len(prep.midx)
     n_frames = legs[0].R.shape[0]
     xs = []
     PF = np.empty((ns, *pf0.shape))
     TERMS = np.empty((ns, *terms0.shape))
+    TABF = np.empty((ns, *tabf0.shape))
     ACT = np.empty((ns, *act0.shape))
     ENG = np.empty((ns, *eng0.shape))
     X0 = np.empty((ns, prep.x0.shape[0]))
@@ -150,7 +153,7 @@ def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
         x = disp.sample(seed, k)
         xs.append(x)
         si = apply(prep, disp, x)
-        PF[s], TERMS[s], _, _, ACT[s], ENG[s], _, _ = si.arrays
+        PF[s], TERMS[s], _, TABF[s], ACT[s], ENG[s], _, _ = si.arrays
         X0[s] = si.x0
         WIND[s] = si.wind
         CW[s], CF[s] = split_delay(si.cdelay_steps)
@@ -179,7 +182,7 @@ def fly_chunk(prep: Prepared, disp, seed: int, first: int, last: int,
     ROWS = np.zeros((nl, ns), dtype=np.int64)
     STATUS = np.zeros((nl, ns), dtype=np.int64)
     SAT = np.zeros((nl, ns))
-    samples = Samples(PF, TERMS, ACT, ENG, X0, WIND, CW, CF, LAG, SW, SF)
+    samples = Samples(PF, TERMS, TABF, ACT, ENG, X0, WIND, CW, CF, LAG, SW, SF)
     b = -1 if prep.baseline is None else prep.baseline
     tables = Legs(R, MON_IDX, MON_TRIM, MON_WRAP, MON_REF, NMON, K_FROM, BMAP,
                   np.array(leg_order(prep), dtype=np.int64), b, NZ, GUST, GN)
