@@ -237,6 +237,10 @@ def _jsbsim_delay_whole(d: dict, dist: str, unit: str, period: float, step: floa
     return False
 
 
+def _a(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
+
+
 def _n_tables(ac, coef: str) -> int:
     return sum(t.coefficient == coef for t in ac.tables)
 
@@ -462,9 +466,9 @@ def _from_dict(raw: dict, case, path: Path) -> Dispersions:
                 args, dist, unit, case.autopilot.dt, case.dt):
             spf = round(case.autopilot.dt / case.dt)
             _fail(path, where, f"a stock JSBSim plant delays the law's output by whole JSBSim steps "
-                               f"({1e3 * case.dt:g} ms, {spf} per control period): a {dist} delay in {unit} "
-                               "draws fractions of one; use a constant, or an integer distribution of whole "
-                               "frames")
+                               f"({1e3 * case.dt:g} ms, {spf} per control period): {_a(dist)} {dist} delay "
+                               f"in {unit} draws fractions of one; use a constant, or an integer "
+                               "distribution of whole frames")
         src = d.get("source")
         assumed = d.get("assumed")
         if not _text(src) and not _text(assumed):
