@@ -289,7 +289,7 @@ class JSBSimLateralDecoupling(Scenario):
         delay = next((d for d in disp.items if d.target == "computation.delay"), None)
         if delay is not None:
             def ms(r):  # the sample's extra delay, ms
-                return 1e3 * r["computation.delay"] * (ap.dt if delay.unit == "frames" else 1.0)
+                return 1e3 * dp.delay_seconds(delay.unit, r["computation.delay"], ap.dt, DT)
 
             for v in sorted({ms(r) for r in rows}):
                 sub = [r for r in rows if ms(r) == v]

@@ -87,6 +87,19 @@ def _relative_error(x: np.ndarray, ref: np.ndarray) -> float:
     return float(np.max(np.abs(x - ref)[:, moved] / span[moved]))
 
 
+def test_a_delay_in_steps_frames_or_ms_is_the_same_delay(tmp_path, case, prep):
+    """The X-15 flies one RK4 step a frame at 5 ms: 1.5 steps, 1.5 frames and 7.5 ms are one
+    delay, so one row to the bit (computation and sensor delay alike)."""
+    rows = []
+    for value, unit in ((1.5, "steps"), (1.5, "frames"), (7.5, "ms")):
+        body = "".join(f'[[dispersion]]\ntarget = "{t}"\ndistribution = "constant"\nvalue = {value}\n'
+                       f'unit = "{unit}"\nassumed = "test"\n' for t in ("computation.delay", "sensor.delay"))
+        disp = _disp(tmp_path, case, body, f"{unit}.toml")
+        r = prep.fly_sample(disp, 0, 0)[0]
+        rows.append({k: v for k, v in r.items() if k not in ("computation.delay", "sensor.delay")})
+    assert prep.spf == 1 and rows[0] == rows[1] == rows[2]
+
+
 @pytest.mark.parametrize("frames", [0.5, 1.25])
 def test_a_fractional_delay_is_as_accurate_as_a_whole_one(tmp_path, case, frames):
     """A fraction of a step of computation delay is a hold inside the step: RK4 steps where the

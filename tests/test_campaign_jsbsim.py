@@ -129,6 +129,18 @@ def test_sensor_delay_and_lag_raise_the_beta_steps_interaction_as_the_loop_slows
     assert all(r["stop_reason"] == "completed" for r in rows.values())
 
 
+def test_an_integer_delay_in_steps_draws_half_frames_on_a_jsbsim_plant(tmp_path, case, prep):
+    """0-4 JSBSim steps (2.5 ms each, 400 Hz under the 200 Hz law), each equally likely: every
+    draw is taken, and a draw of one step flies the bits of a constant half frame."""
+    disp = dp.load(_file(tmp_path, _delay("low = 0\nhigh = 4", unit="steps", dist="integer")), case)
+    draws = [disp.sample(1, k)["computation.delay"] for k in range(40)]
+    assert set(draws) == {0.0, 1.0, 2.0, 3.0, 4.0}
+    k = draws.index(1.0)
+    row = prep.fly_sample(disp, 1, k)[0]
+    half = prep.fly_sample(dp.load(_file(tmp_path, _delay(0.5), "half.toml"), case), 1, k)[0]
+    assert row["beta_step.interaction"] == half["beta_step.interaction"]
+
+
 def test_the_delay_is_what_drives_a_small_campaign(tmp_path, case, prep):
     """A delay of 0-3 extra frames and an initial bank offset: report.analyse ranks the delay
     first, with a strongly negative rank correlation with the margin."""

@@ -34,9 +34,12 @@ Targets (``target``):
 * ``engine.<name>.time_constant`` (s; an engine that has a lag);
 * ``sensor.<measurement>.bias``, ``.noise_std`` (the autopilot's measurement units: rad, deg,
   rad/s, deg/s, ...), ``.lag`` (s, a first-order filter at the control rate);
-  ``sensor.delay`` (s or frames, every measurement; fractions interpolate between frames);
-* ``computation.delay`` (s or frames): the controller's output reaches the actuators this
-  late (whole frames through a FIFO of outputs, fractions as a hold inside the step);
+  ``sensor.delay`` (s, frames or steps, every measurement; fractions interpolate between frames);
+* ``computation.delay`` (s, frames or steps): the controller's output reaches the actuators this
+  late (whole steps through a FIFO of outputs, fractions as a hold inside the step);
+
+  (a delay's ``frames`` are control periods, its ``steps`` the simulation steps of the case's
+  ``dt``: the same at one step a frame, half a frame on a stock JSBSim plant at 400 Hz);
 * ``initial.<p|q|r|phi|theta|psi|alpha|beta|V|altitude>``: offsets from trim (absolute);
 * ``wind.north|east|down`` (ft/s, steady, absolute);
 * ``turbulence.sigma`` (ft/s), ``turbulence.length`` (ft; relative or absolute).
@@ -74,7 +77,7 @@ _INT_MAX = 2.0**52
 #: unit -> (dimension, factor to internal units)
 UNITS = {"1": ("1", 1.0), "rad": ("angle", 1.0), "deg": ("angle", DEG), "rad/s": ("rate", 1.0),
          "deg/s": ("rate", DEG), "s": ("time", 1.0), "ms": ("time", 1e-3), "frames": ("frames", 1.0),
-         "ft": ("length", 1.0), "ft/s": ("speed", 1.0), "slug": ("mass", 1.0),
+         "steps": ("steps", 1.0), "ft": ("length", 1.0), "ft/s": ("speed", 1.0), "slug": ("mass", 1.0),
          "slug*ft^2": ("inertia", 1.0), "1/rad": ("1/angle", 1.0), "1/deg": ("1/angle", 1 / DEG),
          "lb": ("weight", 1.0)}
 _INITIAL = {"p": "rate", "q": "rate", "r": "rate", "phi": "angle", "theta": "angle", "psi": "angle",
@@ -225,7 +228,7 @@ def _jsbsim_delay_whole(d: dict, dist: str, unit: str, period: float, step: floa
     """Every draw of a computation delay is a whole number of JSBSim steps (the runner writes the
     law's output before a step; anything between would need rounding, which the campaign never
     does). ``period``: the control period; ``step``: JSBSim's, s."""
-    f = UNITS[unit][1] * (period / step if unit == "frames" else 1.0 / step)  # one unit of x, in steps
+    f = delay_seconds(unit, UNITS[unit][1], period, step) / step  # one unit of the file, in steps
 
     def whole(v: float) -> bool:
         return abs(v - round(v)) <= 1e-9 * max(1.0, abs(v))
@@ -235,6 +238,16 @@ def _jsbsim_delay_whole(d: dict, dist: str, unit: str, period: float, step: floa
     if dist == "integer":
         return whole(f) and whole(d["low"] * f)
     return False
+
+
+def delay_seconds(unit: str, x: float, period: float, step: float) -> float:
+    """A drawn delay ``x`` (in its entry's ``unit``: s or ms, already in s; ``frames``, control
+    periods of ``period`` s; ``steps``, simulation steps of ``step`` s) in seconds."""
+    if unit == "frames":
+        return x * period
+    if unit == "steps":
+        return x * step
+    return x
 
 
 def _a(word: str) -> str:
@@ -331,7 +344,7 @@ def target_dimension(target: str, case) -> tuple[str, tuple[str, ...]]:
 def _unit_fits(unit: str, dim: str, case, target: str) -> bool:
     udim = UNITS[unit][0]
     if dim == "delay":
-        return udim in ("time", "frames")
+        return udim in ("time", "frames", "steps")
     if dim.startswith("measurement:"):
         name = target.split(".")[1]
         mu = case.measurement_units.get(name, "1")
@@ -468,7 +481,7 @@ def _from_dict(raw: dict, case, path: Path) -> Dispersions:
             _fail(path, where, f"a stock JSBSim plant delays the law's output by whole JSBSim steps "
                                f"({1e3 * case.dt:g} ms, {spf} per control period): {_a(dist)} {dist} delay "
                                f"in {unit} draws fractions of one; use a constant, or an integer "
-                               "distribution of whole frames")
+                               "distribution of whole frames or steps")
         src = d.get("source")
         assumed = d.get("assumed")
         if not _text(src) and not _text(assumed):

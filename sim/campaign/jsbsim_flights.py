@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from flightsim.campaign.dispersions import delay_seconds
 from flightsim.closedloop import metrics as mt
 from flightsim.jsbsim.dispersed import SensedLaw, lag_gain
 from flightsim.jsbsim.runner import fly_jsbsim
@@ -82,11 +83,12 @@ class JSBSimPrepared:
             v = x[d.column]
             p = d.target.split(".")
             if p[0] == "computation":
-                w = v * spf if d.unit == "frames" else v / case.dt  # whole: the loader checked every draw
+                # whole steps: the loader checked every draw
+                w = delay_seconds(d.unit, v, period, case.dt) / case.dt
                 steps = int(min(max(round(w), 0), _frames(case) * spf))
             elif p[0] == "sensor":
                 if p[1] == "delay":  # at most the flight, as the kernel's
-                    w = v if d.unit == "frames" else v / period
+                    w = delay_seconds(d.unit, v, period, case.dt) / period
                     sdelay = min(max(w, 0.0), float(_frames(case)))
                     continue
                 j = meas.index(p[1])

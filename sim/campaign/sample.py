@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from flightsim.campaign import turbulence as tb
-from flightsim.campaign.dispersions import Dispersions
+from flightsim.campaign.dispersions import Dispersions, delay_seconds
 from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, Delays, Monitor, fly_leg
 from flightsim.closedloop.kernels import Law, Sensing
 from flightsim.closedloop.preflight import (
@@ -164,10 +164,6 @@ class SampleInputs:
     turbulence: tuple | None
 
 
-def _to_seconds(d, x: float, period: float) -> float:
-    return x * period if d.unit == "frames" else x
-
-
 def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
     """The nominal arrays with the drawn ``x`` applied (copies; the nominal ones stay)."""
     pf, terms, tabi, tabf, act, eng, sen, prg = (a.copy() for a in prep.arrays)
@@ -233,7 +229,8 @@ def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
         elif p[0] == "sensor":
             if p[1] == "delay":
                 # at most the flight: a longer delay acts as that one (the sensors never report)
-                sd = min(max(_to_seconds(d, v, prep.period), 0.0), prep.n * prep.dt) / prep.period
+                sd = delay_seconds(d.unit, v, prep.period, prep.dt)
+                sd = min(max(sd, 0.0), prep.n * prep.dt) / prep.period
             else:
                 j = meas.index(p[1])
                 if p[2] == "bias":
@@ -243,7 +240,7 @@ def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
                 else:
                     lag[j] = max(v, 0.0)
         elif p[0] == "computation":
-            cd = min(max(_to_seconds(d, v, prep.period), 0.0), prep.n * prep.dt) / prep.dt
+            cd = min(max(delay_seconds(d.unit, v, prep.period, prep.dt), 0.0), prep.n * prep.dt) / prep.dt
         elif p[0] == "initial":
             name = p[1]
             if name in ("p", "q", "r"):
