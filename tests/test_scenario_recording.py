@@ -103,6 +103,21 @@ def test_a_runs_file_is_joined_as_its_flights_come(f86_quick, tmp_path, monkeypa
         assert (props["passed"], props["run"], props["status"]) == ("true", "completed", "completed")
     assert len(open_recordings(tmp_path / "run.rrd")) == len(result.record)
     assert not list(tmp_path.glob("flightsim-rrd-*"))
+    # the viewer makes each recording active as the file announces it: the last one announced
+    # is the run's first flight, the one it opens on
+    announced = _announced(tmp_path / "run.rrd")
+    assert set(announced) == set(w._ids.values()) and announced[-1] == w._ids[0], announced
+
+
+def _announced(path) -> list[str]:
+    """The recording ids of a file's StoreInfo messages, in the file's order (``rerun rrd print``)."""
+    import re
+
+    from flightsim.scenario.join import rerun_command
+
+    out = subprocess.run([*rerun_command(), "rrd", "print", str(path)], capture_output=True, text=True,
+                         timeout=120).stdout
+    return re.findall(r'StoreId\(\s*Recording,\s*"[^"]*",\s*"([^"]+)"', out)
 
 
 def test_without_the_joiner_the_flights_are_merged_at_the_end(f86_quick, tmp_path, monkeypatch):

@@ -171,7 +171,9 @@ class ScenarioResult:
 
     def record_flight(self, label: str, flight, channels: dict, baseline=None) -> RecordedFlight:
         """Put a flight in the recording (appended to :attr:`record`) as soon as it is flown: the
-        run's recording writes it while the run goes on. Returns the :class:`RecordedFlight`."""
+        run's recording writes it while the run goes on. The first flight recorded is the one the
+        viewer opens the run's file on: record the headline first. Returns the
+        :class:`RecordedFlight`."""
         rf = RecordedFlight(label, flight, channels, baseline)
         self.record.append(rf)
         if self.recorder is not None:

@@ -29,9 +29,11 @@ class FlightWriter:
     viewer too is written on a recorder thread of its own, and joined once it is closed.
     What the run knows only at its end (the summary, the verdict) :meth:`finish` writes as a
     short continuation of each flight's recording
-    (:func:`flightsim.recording.properties.append_to_recording`),
-    then the joined file is placed at ``target``. Without the ``rerun`` tool, or when it fails,
-    the files are merged at the end instead (:func:`place_files`).
+    (:func:`flightsim.recording.properties.append_to_recording`), the first flight's last: the
+    Rerun viewer makes each recording active as the file announces it, so it opens on the run's
+    first flight (in a file joined as the flights come; the tool that merges files at the end
+    may interleave them). Then the joined file is placed at ``target``. Without the ``rerun``
+    tool, or when it fails, the files are merged at the end instead (:func:`place_files`).
 
     Parameters
     ----------
@@ -146,7 +148,9 @@ class FlightWriter:
             errors = list(self._errors.values())
             keys = list(self._open) if order is None else [k for k in order if k in self._open]
             ends = []
-            for k in keys:
+            # the ends go in the other order: the viewer opens on the last recording a file
+            # announces, and that should be the run's first flight (its headline)
+            for k in reversed(keys):
                 rec, path = self._open[k]
                 try:
                     if path is None:  # a viewer only: still open, it gets them itself
