@@ -84,3 +84,29 @@ def test_distributions(tmp_path, case):
     assert scipy.stats.kstest(x[:, 0], scipy.stats.truncnorm(-0.5, 2.0, scale=0.1).cdf).pvalue > 1e-3
     assert np.abs(x[:, 1]).max() <= np.radians(1.0)
     assert scipy.stats.kstest(x[:, 2], scipy.stats.norm(scale=0.1).cdf).pvalue > 1e-3
+
+
+def test_sensor_draw_gives_the_lag_gains_the_delay_and_the_errors(tmp_path, case):
+    """The sensor values both flyers (the kernel and a stock JSBSim plant) take from one draw:
+    a lag tau sampled every T is the gain 1 - exp(-T / tau) (none: 1), a delay in ms is frames
+    of the control period and is held to the longest one given, a bias and a noise level (its
+    magnitude) go to their measurement."""
+    meas = list(case.autopilot.measurements)
+    body = ('[[dispersion]]\ntarget = "sensor.beta.lag"\ndistribution = "constant"\nvalue = 0.02\n'
+            'unit = "s"\nassumed = "x"\n'
+            '[[dispersion]]\ntarget = "sensor.delay"\ndistribution = "constant"\nvalue = 7.5\n'
+            'unit = "ms"\nassumed = "x"\n'
+            '[[dispersion]]\ntarget = "sensor.p.bias"\ndistribution = "constant"\nvalue = 0.5\n'
+            'unit = "deg/s"\nassumed = "x"\n'
+            '[[dispersion]]\ntarget = "sensor.r.noise_std"\ndistribution = "constant"\nvalue = -0.2\n'
+            'unit = "deg/s"\nassumed = "x"\n')
+    d = dp.load(_file(tmp_path, body), case)
+    s = dp.sensor_draw(d, d.sample(0, 0), meas, 0.005, 0.005, 30.0)
+    lagged = meas.index("beta")
+    assert s.lag_a[lagged] == pytest.approx(1.0 - np.exp(-0.005 / 0.02), rel=1e-15)
+    assert all(s.lag_a[j] == 1.0 for j in range(len(meas)) if j != lagged)
+    assert s.delay_frames == pytest.approx(1.5, rel=1e-15)
+    assert s.bias[meas.index("p")] == pytest.approx(np.radians(0.5), rel=1e-15)
+    assert np.count_nonzero(s.bias) == 1
+    assert s.noise_std[meas.index("r")] == pytest.approx(np.radians(0.2), rel=1e-15)
+    assert dp.sensor_draw(d, d.sample(0, 0), meas, 0.005, 0.005, 0.004).delay_frames == pytest.approx(0.8)

@@ -26,7 +26,7 @@ os.environ.setdefault("JSBSIM_DEBUG", "0")
 
 import control as ct  # noqa: E402
 from flightsim.autopilots.base import Autopilot  # noqa: E402
-from flightsim.jsbsim.dispersed import SensedLaw, lag_gain  # noqa: E402
+from flightsim.jsbsim.dispersed import SensedLaw  # noqa: E402
 from flightsim.jsbsim.plant import JSBSimPlantError  # noqa: E402
 from flightsim.jsbsim.stock import stock_plant  # noqa: E402
 from flightsim.jsbsim.stock_linear import lateral_model, linearize_stock  # noqa: E402
@@ -192,7 +192,8 @@ def test_sensor_lag_is_the_first_order_lags_step_response():
     1 - exp(-n T / tau) at frame n, the continuous lag's response (the measurement held over each
     frame, as the compiled kernel's filter); no lag (gain 1) passes the measurement bit for bit."""
     tau = np.array([0.02, 0.3, 0.0])
-    law = SensedLaw(_Probe(3), np.zeros((1, 3)), lag_gain(tau, 0.01))
+    gain = np.where(tau > 0, 1.0 - np.exp(-0.01 / np.maximum(tau, 1e-300)), 1.0)  # as sensor_draw gives
+    law = SensedLaw(_Probe(3), np.zeros((1, 3)), gain)
     steps = [np.zeros(3)] + [np.ones(3)] * 60
     seen = _sensed(law, steps)
     n = np.arange(61)

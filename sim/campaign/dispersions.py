@@ -250,6 +250,47 @@ def delay_seconds(unit: str, x: float, period: float, step: float) -> float:
     return x
 
 
+@dataclass(frozen=True)
+class SensorDraw:
+    """A sample's ``sensor.*`` values, per measurement of the law: ``bias`` and ``noise_std``
+    (its units), the first-order lags as per-frame gains ``lag_a`` (1: none), and the delay of
+    every measurement, control frames."""
+
+    bias: np.ndarray
+    noise_std: np.ndarray
+    lag_a: np.ndarray
+    delay_frames: float
+
+
+def sensor_draw(disp: Dispersions, x: dict, measurements, period: float, step: float,
+                longest_s: float) -> SensorDraw:
+    """The ``sensor.*`` entries of ``disp`` with the drawn ``x``, for a law measuring
+    ``measurements`` every ``period`` s over simulation steps of ``step`` s; a delay is at most
+    ``longest_s`` (a longer one acts as that one: the sensors never report). A lag of tau is
+    sampled at the control rate, exactly for a measurement held over the frame:
+    ``a = 1 - exp(-period / tau)``. The compiled kernel and a stock JSBSim plant share it."""
+    meas = list(measurements)
+    bias, std, lag = np.zeros(len(meas)), np.zeros(len(meas)), np.zeros(len(meas))
+    delay = 0.0
+    for d in disp.items:
+        p = d.target.split(".")
+        if p[0] != "sensor":
+            continue
+        v = x[d.column]
+        if p[1] == "delay":
+            delay = min(max(delay_seconds(d.unit, v, period, step), 0.0), longest_s) / period
+            continue
+        j = meas.index(p[1])
+        if p[2] == "bias":
+            bias[j] = v
+        elif p[2] == "noise_std":
+            std[j] = abs(v)
+        else:
+            lag[j] = max(v, 0.0)
+    lag_a = np.where(lag > 0, 1.0 - np.exp(-period / np.maximum(lag, 1e-300)), 1.0)
+    return SensorDraw(bias, std, lag_a, delay)
+
+
 def _a(word: str) -> str:
     return "an" if word[:1] in "aeiou" else "a"
 

@@ -29,9 +29,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from flightsim.campaign.dispersions import delay_seconds
+from flightsim.campaign.dispersions import delay_seconds, sensor_draw
 from flightsim.closedloop import metrics as mt
-from flightsim.jsbsim.dispersed import SensedLaw, lag_gain
+from flightsim.jsbsim.dispersed import SensedLaw
 from flightsim.jsbsim.runner import fly_jsbsim
 from flightsim.jsbsim.stock import stock_plant
 
@@ -70,10 +70,7 @@ class JSBSimPrepared:
         """Sample ``k``'s disturbance, delay and sensor errors (``x``: its drawn values)."""
         case = self.case
         x = disp.sample(seed, k) if x is None else x
-        meas = list(case.autopilot.measurements)
         period = case.autopilot.dt
-        bias, std, lag = np.zeros(len(meas)), np.zeros(len(meas)), np.zeros(len(meas))
-        sdelay = 0.0
         dist = {"beta": 0.0, "phi": 0.0, "p": 0.0, "r": 0.0}
         wind = [0.0, 0.0, 0.0]
         fuel = 0.0
@@ -86,28 +83,17 @@ class JSBSimPrepared:
                 # whole steps: the loader checked every draw
                 w = delay_seconds(d.unit, v, period, case.dt) / case.dt
                 steps = int(min(max(round(w), 0), _frames(case) * spf))
-            elif p[0] == "sensor":
-                if p[1] == "delay":  # at most the flight, as the kernel's
-                    w = delay_seconds(d.unit, v, period, case.dt) / period
-                    sdelay = min(max(w, 0.0), float(_frames(case)))
-                    continue
-                j = meas.index(p[1])
-                if p[2] == "bias":
-                    bias[j] = v
-                elif p[2] == "noise_std":
-                    std[j] = abs(v)
-                else:
-                    lag[j] = max(v, 0.0)
             elif p[0] == "initial":
                 dist[p[1]] += v
             elif p[0] == "wind":
                 wind[("north", "east", "down").index(p[1])] += v
             elif d.target == "mass.fuel":
                 fuel += v * case.fuel_lb if d.mode == "relative" else v
+        sens = sensor_draw(disp, x, case.autopilot.measurements, period, case.dt, _frames(case) * period)
         rng = np.random.default_rng([int(seed), int(k), 1])
-        NZ = bias + std * rng.standard_normal((_frames(case), len(meas)))
+        NZ = sens.bias + sens.noise_std * rng.standard_normal((_frames(case), len(sens.bias)))
         dist.update(wind_ned=tuple(wind), fuel_lb=max(fuel, -case.fuel_lb))  # no more than the tanks hold
-        return JSBSimSample(dist, steps, NZ, lag_gain(lag, period), sdelay)
+        return JSBSimSample(dist, steps, NZ, sens.lag_a, sens.delay_frames)
 
     def flights(self, disp, seed: int, k: int) -> tuple[dict, dict]:
         """``(drawn x, {leg: Flight})`` of sample ``k``, on a freshly loaded plant."""

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from flightsim.campaign import turbulence as tb
-from flightsim.campaign.dispersions import Dispersions, delay_seconds
+from flightsim.campaign.dispersions import Dispersions, delay_seconds, sensor_draw
 from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, Delays, Monitor, fly_leg
 from flightsim.closedloop.kernels import Law, Sensing
 from flightsim.closedloop.preflight import (
@@ -167,15 +167,10 @@ class SampleInputs:
 def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
     """The nominal arrays with the drawn ``x`` applied (copies; the nominal ones stay)."""
     pf, terms, tabi, tabf, act, eng, sen, prg = (a.copy() for a in prep.arrays)
-    meas = list(prep.case.autopilot.measurements)
     x0 = prep.x0.copy()
     wind = np.array(prep.case.params.env.wind_ned_ft_s, dtype=float)
     J = pf[dyn.P_J:dyn.P_J + 9].reshape(3, 3).copy()
     cd = 0.0
-    sd = 0.0
-    lag = np.zeros(len(meas))
-    bias = np.zeros(len(meas))
-    std = np.zeros(len(meas))
     euler_off = np.zeros(3)
     air_off = np.zeros(3)  # V, alpha, beta
     turb = None
@@ -226,19 +221,6 @@ def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
         elif p[0] == "engine":
             i = prep.engines.index(p[1])
             eng[i, dyn.E_TAU] = max(mod(eng[i, dyn.E_TAU], d, v), 1e-6)
-        elif p[0] == "sensor":
-            if p[1] == "delay":
-                # at most the flight: a longer delay acts as that one (the sensors never report)
-                sd = delay_seconds(d.unit, v, prep.period, prep.dt)
-                sd = min(max(sd, 0.0), prep.n * prep.dt) / prep.period
-            else:
-                j = meas.index(p[1])
-                if p[2] == "bias":
-                    bias[j] = v
-                elif p[2] == "noise_std":
-                    std[j] = abs(v)
-                else:
-                    lag[j] = max(v, 0.0)
         elif p[0] == "computation":
             cd = min(max(delay_seconds(d.unit, v, prep.period, prep.dt), 0.0), prep.n * prep.dt) / prep.dt
         elif p[0] == "initial":
@@ -267,9 +249,9 @@ def apply(prep: Prepared, disp: Dispersions, x: dict) -> SampleInputs:
         V = math.sqrt(u * u + vv * vv + w * w)
         x0[dyn.X_VEL:dyn.X_VEL + 3] = body_velocity(V + air_off[0], math.atan2(w, u) + air_off[1],
                                                     math.asin(vv / V) + air_off[2])
-    # lag -> the filter gain of a first-order lag sampled at the control rate
-    lag_a = np.where(lag > 0, 1.0 - np.exp(-prep.period / np.maximum(lag, 1e-300)), 1.0)
-    return SampleInputs(Model(pf, terms, tabi, tabf, act, eng, sen, prg), x0, wind, cd, sd, lag_a, bias, std,
+    sens = sensor_draw(disp, x, prep.case.autopilot.measurements, prep.period, prep.dt, prep.n * prep.dt)
+    return SampleInputs(Model(pf, terms, tabi, tabf, act, eng, sen, prg), x0, wind, cd, sens.delay_frames,
+                        sens.lag_a, sens.bias, sens.noise_std,
                         None if turb is None else tuple(turb))
 
 

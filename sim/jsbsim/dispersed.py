@@ -23,16 +23,10 @@ from flightsim.autopilots.base import Autopilot
 from flightsim.jsbsim.plant import JSBSimPlantError
 
 
-def lag_gain(lag_s: np.ndarray, period: float) -> np.ndarray:
-    """The per-frame gain ``a`` of first-order lags of ``lag_s`` seconds sampled every ``period``
-    (exact for a measurement held over the frame: ``a = 1 - exp(-T / tau)``; 1 for no lag)."""
-    lag_s = np.asarray(lag_s, dtype=float)
-    return np.where(lag_s > 0, 1.0 - np.exp(-period / np.maximum(lag_s, 1e-300)), 1.0)
-
-
 class SensedLaw(Autopilot):
     """A law whose measurements carry per-frame errors ``NZ`` (bias plus noise, one row per
-    frame), pass each through a first-order lag of gain ``lag_a`` (:func:`lag_gain`; 1: none)
+    frame), pass each through a first-order lag of gain ``lag_a``
+    (:func:`flightsim.campaign.dispersions.sensor_draw`; 1: none)
     and reach the law ``delay_frames`` control frames late (see the module docstring)."""
 
     def __init__(self, inner: Autopilot, NZ: np.ndarray, lag_a: np.ndarray | None = None,
