@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from flightsim.campaign import turbulence as tb
-from flightsim.campaign.dispersions import Dispersions, delay_seconds, sensor_draw
+from flightsim.campaign.dispersions import Dispersions, delay_seconds, is_jsbsim, sensor_draw
 from flightsim.campaign.kernel import N_STATS, ST_FINAL, ST_PEAK, ST_SUMSQ, ST_UPEAK, Delays, Monitor, fly_leg
 from flightsim.closedloop.kernels import Law, Sensing
 from flightsim.closedloop.preflight import (
@@ -92,7 +92,7 @@ def prepare(case):
     """Resolve a campaign case once: a :class:`Prepared` for the compiled kernel, or for a case
     on a stock JSBSim plant a :class:`flightsim.campaign.jsbsim_flights.JSBSimPrepared` (the same
     interface: ``case``, ``steps_per_sample``, ``fly_chunk``, ``fly_sample``)."""
-    if getattr(case, "plant", "kernel") == "jsbsim":
+    if is_jsbsim(case):
         from flightsim.campaign import jsbsim_flights  # lazy: JSBSim, for its cases only
 
         return jsbsim_flights.prepare(case)
